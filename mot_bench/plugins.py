@@ -1,0 +1,200 @@
+"""Plug-in registries: trackers, detectors and OOD scorers, found the same way for bundled and users' code.
+
+Three ways in, as in pluggy-style projects:
+- an entry point in the group ``mot_bench.<kind>`` of an installed package (``mot-bench list`` shows it);
+- the :func:`register_tracker` / :func:`register_detector` / :func:`register_ood_scorer` decorators for
+  in-process registration;
+- a ``some.module:ClassName`` reference, imported on demand without registration.
+
+The core never imports a tracker by name: bundled baselines come in through entry points like any user's.
+"""
+from __future__ import annotations
+
+import importlib
+import inspect
+from dataclasses import dataclass
+from importlib import metadata
+from typing import Any, Callable, TypeVar
+
+from mot_bench.errors import ConfigError, PluginError
+
+KINDS = ("trackers", "detectors", "ood_scorers")
+T = TypeVar("T")
+
+
+@dataclass
+class PluginSpec:
+    """A registered plug-in: its name, where it came from, and (once loaded) its class."""
+
+    kind: str
+    name: str
+    target: str  # "module:attr"
+    origin: str  # "entry point <dist>" | "decorator" | "reference"
+    obj: Any = None
+
+    def load(self) -> Any:
+        if self.obj is None:
+            self.obj = import_reference(self.target, what=f"{self.kind[:-1]} {self.name!r}")
+        return self.obj
+
+    def summary(self) -> str:
+        """First line of the plug-in's docstring, for ``mot-bench list``."""
+        try:
+            doc = inspect.getdoc(self.load()) or ""
+        except PluginError as exc:
+            return f"(cannot load: {exc})"
+        return doc.strip().splitlines()[0] if doc.strip() else ""
+
+
+_registry: dict[str, dict[str, PluginSpec]] = {kind: {} for kind in KINDS}
+_entry_points_loaded: set[str] = set()
+
+
+def import_reference(target: str, what: str = "plug-in") -> Any:
+    """Import ``module:attr`` (or ``module.attr``) with a one-line error on failure."""
+    if ":" in target:
+        module_name, _, attr = target.partition(":")
+    else:
+        module_name, _, attr = target.rpartition(".")
+    if not module_name or not attr:
+        raise PluginError(f"{what}: {target!r} is not a 'module:ClassName' reference")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # noqa: BLE001 - any import failure of user code is reported the same way
+        raise PluginError(f"{what}: cannot import module {module_name!r}: {type(exc).__name__}: {exc}") from exc
+    obj: Any = module
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise PluginError(f"{what}: module {module_name!r} has no attribute {attr!r}") from None
+    return obj
+
+
+def _load_entry_points(kind: str) -> None:
+    if kind in _entry_points_loaded:
+        return
+    _entry_points_loaded.add(kind)
+    for ep in metadata.entry_points(group=f"mot_bench.{kind}"):
+        if ep.name in _registry[kind]:
+            continue
+        dist = getattr(ep, "dist", None)
+        origin = f"entry point ({dist.name})" if dist is not None else "entry point"
+        _registry[kind][ep.name] = PluginSpec(kind, ep.name, ep.value, origin)
+
+
+def _register(kind: str, name: str | None) -> Callable[[T], T]:
+    def decorator(obj: T) -> T:
+        key = name or getattr(obj, "name", None) or obj.__name__.lower()  # type: ignore[attr-defined]
+        target = f"{obj.__module__}:{obj.__qualname__}"  # type: ignore[attr-defined]
+        _registry[kind][key] = PluginSpec(kind, key, target, "decorator", obj)
+        return obj
+
+    return decorator
+
+
+def register_tracker(name: str | None = None) -> Callable[[T], T]:
+    """Class decorator: make a tracker available as ``--tracker NAME`` in this process."""
+    return _register("trackers", name)
+
+
+def register_detector(name: str | None = None) -> Callable[[T], T]:
+    """Class decorator: make a detection source available as ``--detector NAME`` in this process."""
+    return _register("detectors", name)
+
+
+def register_ood_scorer(name: str | None = None) -> Callable[[T], T]:
+    """Class decorator: make an OOD scorer available as ``--scorer NAME`` in this process."""
+    return _register("ood_scorers", name)
+
+
+def available(kind: str) -> dict[str, PluginSpec]:
+    """All plug-ins of ``kind`` by name (entry points and decorated classes), sorted."""
+    if kind not in _registry:
+        raise ValueError(f"unknown plug-in kind {kind!r}")
+    _load_entry_points(kind)
+    return dict(sorted(_registry[kind].items()))
+
+
+def resolve(kind: str, name: str) -> PluginSpec:
+    """Find a plug-in by registered name or ``module:ClassName`` reference."""
+    plugins = available(kind)
+    if name in plugins:
+        return plugins[name]
+    if ":" in name:
+        return PluginSpec(kind, name, name, "reference")
+    known = ", ".join(plugins) or "none"
+    raise PluginError(f"unknown {kind[:-1].replace('_', ' ')} {name!r} (available: {known}; or give module:ClassName)")
+
+
+# --- hyper-parameters -------------------------------------------------------------------------------
+
+def parameters_of(cls: Any) -> dict[str, inspect.Parameter]:
+    """Keyword hyper-parameters accepted by a plug-in class's constructor."""
+    sig = inspect.signature(cls)
+    return {
+        n: p
+        for n, p in sig.parameters.items()
+        if p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    }
+
+
+def defaults_of(cls: Any) -> dict[str, Any]:
+    return {n: p.default for n, p in parameters_of(cls).items() if p.default is not inspect.Parameter.empty}
+
+
+def _convert(raw: str, default: Any, annotation: Any, name: str, valid: str) -> Any:
+    kind = type(default) if default is not inspect.Parameter.empty and default is not None else None
+    if kind is None and isinstance(annotation, type):
+        kind = annotation
+    if kind is None and isinstance(annotation, str):
+        kind = {"int": int, "float": float, "bool": bool, "str": str}.get(annotation.split("|")[0].strip())
+    try:
+        if kind is bool:
+            low = raw.strip().lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(raw)
+        if kind is int:
+            return int(raw)
+        if kind is float:
+            return float(raw)
+    except ValueError:
+        raise ConfigError(f"--param {name}={raw}: expected {kind.__name__} (valid parameters: {valid})") from None
+    return raw
+
+
+def parse_params(cls: Any, pairs: list[str] | None, plugin_name: str = "") -> dict[str, Any]:
+    """Turn ``NAME=VALUE`` strings into typed constructor keywords, validated against ``cls``'s signature."""
+    params = parameters_of(cls)
+    valid = ", ".join(f"{n}={p.default!r}" if p.default is not inspect.Parameter.empty else n for n, p in params.items())
+    valid = valid or "none"
+    out: dict[str, Any] = {}
+    for pair in pairs or []:
+        name, sep, raw = pair.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ConfigError(f"--param {pair!r}: expected NAME=VALUE")
+        if name not in params:
+            who = f" for {plugin_name}" if plugin_name else ""
+            raise ConfigError(f"--param {name}: unknown parameter{who} (valid parameters: {valid})")
+        p = params[name]
+        out[name] = _convert(raw, p.default, p.annotation, name, valid)
+    return out
+
+
+def build(kind: str, name: str, pairs: list[str] | None = None, **overrides: Any) -> tuple[Any, dict[str, Any]]:
+    """Resolve, validate parameters and instantiate a plug-in; returns (instance, effective params)."""
+    spec = resolve(kind, name)
+    cls = spec.load()
+    if not callable(cls):
+        raise PluginError(f"{kind[:-1]} {name!r}: {spec.target} is not a class")
+    params = {**parse_params(cls, pairs, name), **overrides}
+    try:
+        instance = cls(**params)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{kind[:-1]} {name!r}: bad parameters: {exc}") from exc
+    effective = {**defaults_of(cls), **params}
+    return instance, effective

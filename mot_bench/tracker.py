@@ -1,0 +1,87 @@
+"""The tracker plug-in API.
+
+A tracker is a class built from keyword hyper-parameters (each with a documented default). Per sequence:
+``reset(info)`` once, ``update(detections, frame)`` for every frame in order, ``finish()`` after the last.
+
+``update`` returns the tracks of the current frame as an ``(M, 5)`` array ``track_id x y w h`` or, for
+trackers that revise earlier output (IOU drops short tracks when they end, V-IOU fills gaps backwards) or
+attach identities and in-distribution scores, a :class:`TrackUpdate`. Revisions are how an online
+interface carries a tracker whose final output is only known later: the harness applies them to what it
+has stored, so the written result is exactly the reference algorithm's.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from mot_bench.data.sequence import SequenceInfo
+
+REVISION_COLUMNS = ("frame", "id", "x", "y", "w", "h", "keep")
+
+
+def _empty(cols: int) -> np.ndarray:
+    return np.zeros((0, cols), dtype=np.float64)
+
+
+@dataclass
+class TrackUpdate:
+    """What a tracker reports for one frame.
+
+    tracks: (M, 5) ``track_id x y w h`` for the current frame.
+    revisions: (K, 7) ``frame track_id x y w h keep`` for frames up to the current one. ``keep=1`` sets
+        (adds or replaces) that track's box in that frame; ``keep=0`` deletes it (the box is ignored).
+    identity: optional (M,) gallery identity per track box (-1 = unknown / new person).
+    id_score: optional (M,) in-distribution score per track box (higher = more likely a known person).
+    """
+
+    tracks: np.ndarray = field(default_factory=lambda: _empty(5))
+    revisions: np.ndarray = field(default_factory=lambda: _empty(7))
+    identity: np.ndarray | None = None
+    id_score: np.ndarray | None = None
+
+    @classmethod
+    def coerce(cls, value: Any) -> "TrackUpdate":
+        """Accept a TrackUpdate, an (M, 5) array-like, or None (no tracks)."""
+        if isinstance(value, TrackUpdate):
+            return value
+        if value is None:
+            return cls()
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.size == 0:
+            return cls()
+        if arr.ndim != 2 or arr.shape[1] != 5:
+            raise ValueError(f"tracks must be an (M, 5) array 'track_id x y w h', got shape {arr.shape}")
+        return cls(tracks=arr)
+
+    def merged(self, later: "TrackUpdate") -> "TrackUpdate":
+        """This frame's update followed by ``later``'s revisions (used to fold ``finish()`` into the last frame)."""
+        return TrackUpdate(
+            tracks=self.tracks,
+            revisions=np.concatenate([np.asarray(self.revisions, float).reshape(-1, 7),
+                                      np.asarray(later.revisions, float).reshape(-1, 7)]),
+            identity=self.identity,
+            id_score=self.id_score,
+        )
+
+
+class Tracker:
+    """Base class for trackers (optional: any class with the same methods works).
+
+    Subclasses set ``needs_frames = True`` when they read pixels, so the harness decodes frames only when
+    some tracker needs them.
+    """
+
+    needs_frames: ClassVar[bool] = False
+
+    def reset(self, info: SequenceInfo) -> None:
+        """Start a new sequence; forget all tracks."""
+
+    def update(self, detections: np.ndarray, frame: np.ndarray | None) -> np.ndarray | TrackUpdate:
+        """Consume one frame's detections ``(N, 5) x y w h score`` (source order) and report tracks."""
+        raise NotImplementedError
+
+    def finish(self) -> TrackUpdate | None:
+        """End of sequence: return final revisions (e.g. drop tracks that fail a length test), or None."""
+        return None
