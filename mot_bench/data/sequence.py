@@ -57,6 +57,14 @@ def _as_1d(values: Any, dtype: Any, n: int, default: Any) -> np.ndarray:
     return arr
 
 
+def group_rows_by_frame(frames: np.ndarray) -> dict[int, np.ndarray]:
+    """Map each frame number to its row indices, in stored (file) order."""
+    order = np.argsort(frames, kind="stable")
+    uniq, starts = np.unique(frames[order], return_index=True)
+    bounds = list(starts) + [len(order)]
+    return {int(f): order[bounds[i] : bounds[i + 1]] for i, f in enumerate(uniq)}
+
+
 @dataclass
 class GroundTruth:
     """Ground-truth boxes of one sequence, one row per (frame, identity).
@@ -98,10 +106,7 @@ class GroundTruth:
 
     def _frame_index(self) -> dict[int, np.ndarray]:
         if self._index is None:
-            order = np.argsort(self.frames, kind="stable")
-            uniq, starts = np.unique(self.frames[order], return_index=True)
-            bounds = list(starts) + [len(order)]
-            self._index = {int(f): order[bounds[i] : bounds[i + 1]] for i, f in enumerate(uniq)}
+            self._index = group_rows_by_frame(self.frames)
         return self._index
 
     def rows(self, frame: int) -> np.ndarray:
@@ -159,10 +164,7 @@ class Detections:
         n = self.frames.shape[0]
         self.boxes = np.asarray(self.boxes, dtype=np.float64).reshape(n, 4)
         self.scores = _as_1d(self.scores, np.float64, n, 1.0)
-        order = np.argsort(self.frames, kind="stable")
-        uniq, starts = np.unique(self.frames[order], return_index=True)
-        bounds = list(starts) + [len(order)]
-        self._index = {int(f): order[bounds[i] : bounds[i + 1]] for i, f in enumerate(uniq)}
+        self._index = group_rows_by_frame(self.frames)
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
@@ -276,10 +278,7 @@ class Tracks:
     def rows(self, frame: int) -> np.ndarray:
         """Row indices of ``frame`` in stored order."""
         if self._index is None:
-            order = np.argsort(self.frames, kind="stable")
-            uniq, starts = np.unique(self.frames[order], return_index=True)
-            bounds = list(starts) + [len(order)]
-            self._index = {int(f): order[bounds[i] : bounds[i + 1]] for i, f in enumerate(uniq)}
+            self._index = group_rows_by_frame(self.frames)
         return self._index.get(int(frame), np.zeros(0, dtype=np.int64))
 
     def sorted(self) -> "Tracks":
