@@ -41,7 +41,10 @@ class SequenceInfo:
 
 @runtime_checkable
 class FrameSource(Protocol):
-    """Lazy, random-access frames. ``source[k]`` is frame ``k`` (1-based) as RGB uint8 (H, W, 3)."""
+    """Lazy, random-access frames. ``source[k]`` is frame ``k`` (1-based) as RGB uint8 (H, W, 3).
+
+    Each call returns a new array that the caller owns (environments hand it to users, who may modify it).
+    """
 
     def __len__(self) -> int: ...
 
@@ -285,3 +288,21 @@ class Tracks:
         """Rows ordered by (frame, id): the canonical order written to result files."""
         order = np.lexsort((self.ids, self.frames))
         return Tracks(self.frames[order], self.ids[order], self.boxes[order], self.scores[order])
+
+
+class ArrayFrames:
+    """Frames held in memory as one (T, H, W, 3) uint8 RGB array: a FrameSource for generated or cached clips."""
+
+    def __init__(self, frames: np.ndarray) -> None:
+        frames = np.asarray(frames)
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+            raise ValueError(f"frames must be a (T, H, W, 3) uint8 array, got {frames.shape} {frames.dtype}")
+        self._frames = frames
+
+    def __len__(self) -> int:
+        return int(self._frames.shape[0])
+
+    def __getitem__(self, frame: int) -> np.ndarray:
+        if not 1 <= int(frame) <= len(self):
+            raise IndexError(f"frame {frame} out of range 1..{len(self)}")
+        return self._frames[int(frame) - 1].copy()

@@ -1,0 +1,70 @@
+"""``mot-bench run``: play a tracker through the protocol split and report the fixed metrics."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from mot_bench.errors import ConfigError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a tracker over a dataset's protocol split and score it",
+        description=(
+            "Play a tracker through the environments of a dataset split, write MOTChallenge result files "
+            "DIR/[foldK/]<seq>.txt, per-cell results, metrics.json and config.json (everything needed to "
+            "reproduce the run), and print a metrics table per sequence and combined (mean and std over folds). "
+            "Finished cells of an interrupted run in the same DIR with the same configuration are reused."
+        ),
+    )
+    p.add_argument("--tracker", required=True, help="registered tracker name (see 'mot-bench list') or module:Class")
+    p.add_argument("--dataset", default="synthetic", help="dataset spec (default: synthetic, the embedded benchmark)")
+    p.add_argument("--split", default="test", help="learning | validation | test | all (default: test)")
+    p.add_argument("--fold", default=None, help="fold number or 'all' (protocol datasets; default 0)")
+    p.add_argument("--detector", default=None,
+                   help="detection source (default: file when the dataset ships detections, else oracle)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="tracker hyper-parameter")
+    p.add_argument("--detector-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="detector hyper-parameter")
+    p.add_argument("--seed", type=int, default=0, help="seed of the detector noise (default 0)")
+    p.add_argument("--frame-budget", type=float, default=None, metavar="SECONDS",
+                   help="fail a sequence whose tracker spends longer than this on one frame (default: no limit)")
+    p.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--output", "-o", default=None, metavar="DIR", help="output folder (default: runs/<tracker>)")
+    p.add_argument("--skip-bad", action="store_true", help="skip unreadable videos instead of stopping")
+    p.add_argument("--json", action="store_true", help="print the combined metrics as one JSON object")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from mot_bench.protocol_run import RunRequest, execute_run, format_run_table
+
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be >= 1")
+    request = RunRequest(
+        tracker=args.tracker,
+        tracker_params=list(args.param),
+        detector=args.detector,
+        detector_params=list(args.detector_param),
+        dataset=args.dataset,
+        split=args.split,
+        fold=args.fold,
+        seed=args.seed,
+        frame_budget=args.frame_budget,
+        workers=args.workers,
+        output=args.output,
+        skip_bad=args.skip_bad,
+    )
+    outcome = execute_run(request, progress=not args.json)
+    if args.json:
+        json.dump(outcome.combined_json(), sys.stdout, sort_keys=True)
+        sys.stdout.write("\n")
+    else:
+        print(format_run_table(outcome))
+        print(f"results written to {outcome.output}")
+    return 1 if outcome.failed_cells() and not outcome.ok_cells() else 0
+
+

@@ -1,0 +1,41 @@
+"""The detection-source plug-in API.
+
+A detector is a class built from keyword hyper-parameters. ``reset(sequence, seed)`` at the start of a
+sequence, then ``detect(frame_number, frame)`` returns an ``(N, 5)`` array ``x y w h score`` for that frame in
+the detector's own output order (trackers break ties by it). Detectors that read pixels set
+``needs_frames = True``; others get ``frame=None``.
+
+Register through the entry-point group ``mot_bench.detectors`` (the bundled ``oracle``, ``file`` and ``hog``
+do), the :func:`mot_bench.plugins.register_detector` decorator, or a ``module:ClassName`` reference.
+"""
+from __future__ import annotations
+
+import zlib
+from typing import ClassVar
+
+import numpy as np
+
+from mot_bench.data.sequence import Sequence
+
+
+def sequence_rng(seed: int, sequence_name: str, frame: int = 0) -> np.random.Generator:
+    """A generator that depends only on (seed, sequence, frame).
+
+    Detections of frame k are then the same whatever order frames are requested in and whichever worker
+    process runs the sequence, which keeps parallel runs identical to sequential ones.
+    """
+    key = [int(seed) & 0xFFFFFFFF, zlib.crc32(sequence_name.encode("utf-8")), int(frame)]
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(key)))
+
+
+class Detector:
+    """Base class of detection sources."""
+
+    needs_frames: ClassVar[bool] = False
+
+    def reset(self, sequence: Sequence, seed: int = 0) -> None:
+        self.sequence = sequence
+        self.seed = int(seed)
+
+    def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
+        raise NotImplementedError

@@ -1,0 +1,50 @@
+"""Detections read from disk: the sequence's own det.txt, or a folder of MOTChallenge det files."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mot_bench.data.sequence import Detections, Sequence
+from mot_bench.detectors.base import Detector
+from mot_bench.errors import DatasetFormatError
+
+
+class FileDetector(Detector):
+    """Detections from a file: the sequence's det/det.txt, or PATH/<sequence>.txt (MOTChallenge det format).
+
+    Parameters:
+        path: folder holding ``<sequence>.txt`` det files (default "": use the detections the dataset ships).
+        min_score: drop detections scoring below this (default -inf: keep all, as the reference trackers expect
+            to apply their own thresholds).
+    """
+
+    def __init__(self, path: str = "", min_score: float = float("-inf")) -> None:
+        self.path = path
+        self.min_score = float(min_score)
+        self._dets: Detections | None = None
+
+    def reset(self, sequence: Sequence, seed: int = 0) -> None:
+        super().reset(sequence, seed)
+        if self.path:
+            from mot_bench.data.mot import read_mot_detections
+
+            file = Path(self.path) / f"{sequence.name}.txt"
+            if not file.is_file():
+                raise DatasetFormatError(f"no detection file for sequence {sequence.name!r}", file)
+            self._dets = read_mot_detections(file)
+        elif sequence.detections is not None:
+            self._dets = sequence.detections
+        else:
+            raise DatasetFormatError(
+                "the dataset has no detections for this sequence (no det/det.txt); use --detector oracle "
+                "or --param path=DIR",
+                sequence.name,
+            )
+
+    def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
+        assert self._dets is not None, "reset() first"
+        dets = self._dets.frame(frame_number)
+        if np.isfinite(self.min_score):
+            dets = dets[dets[:, 4] >= self.min_score]
+        return dets

@@ -1,0 +1,71 @@
+"""OpenCV's HOG + linear SVM people detector (Dalal & Triggs): a real image-based detector with no weights to download."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from mot_bench.data.sequence import Sequence
+from mot_bench.detectors.base import Detector
+
+
+class HOGDetector(Detector):
+    """OpenCV HOG people detector (Dalal-Triggs default SVM), scores squashed to (0, 1) by a logistic.
+
+    Parameters (OpenCV ``detectMultiScale`` defaults unless noted):
+        upscale: resize factor applied before detection (default 1.0). The SVM window is 64x128 px, so people
+            smaller than ~100 px tall (drone footage) need upscale >= 2; cost grows with its square.
+        win_stride: window stride in pixels (default 8).
+        scale: image pyramid step (default 1.05).
+        hit_threshold: SVM margin threshold (default 0.0).
+        group_threshold: rectangle grouping threshold (default 2).
+        score_offset: logistic offset: score = 1 / (1 + exp(-(margin - score_offset))) (default 0.0).
+    """
+
+    needs_frames = True
+
+    def __init__(
+        self,
+        upscale: float = 1.0,
+        win_stride: int = 8,
+        scale: float = 1.05,
+        hit_threshold: float = 0.0,
+        group_threshold: int = 2,
+        score_offset: float = 0.0,
+    ) -> None:
+        if upscale <= 0:
+            raise ValueError(f"upscale must be > 0, got {upscale}")
+        if win_stride < 1:
+            raise ValueError(f"win_stride must be >= 1, got {win_stride}")
+        if scale <= 1.0:
+            raise ValueError(f"scale must be > 1, got {scale}")
+        self.upscale = float(upscale)
+        self.win_stride = int(win_stride)
+        self.scale = float(scale)
+        self.hit_threshold = float(hit_threshold)
+        self.group_threshold = int(group_threshold)
+        self.score_offset = float(score_offset)
+        self._hog = cv2.HOGDescriptor()
+        self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+
+    def reset(self, sequence: Sequence, seed: int = 0) -> None:
+        super().reset(sequence, seed)
+
+    def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
+        if frame is None:
+            raise ValueError("the hog detector needs frames")
+        image = frame
+        if self.upscale != 1.0:
+            image = cv2.resize(frame, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR)
+        rects, weights = self._hog.detectMultiScale(
+            cv2.cvtColor(image, cv2.COLOR_RGB2GRAY),
+            hitThreshold=self.hit_threshold,
+            winStride=(self.win_stride, self.win_stride),
+            scale=self.scale,
+            groupThreshold=self.group_threshold,
+        )
+        if len(rects) == 0:
+            return np.zeros((0, 5), dtype=np.float64)
+        boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
+        margin = np.asarray(weights, dtype=np.float64).reshape(-1)
+        scores = 1.0 / (1.0 + np.exp(-(margin - self.score_offset)))
+        return np.column_stack([boxes, scores])

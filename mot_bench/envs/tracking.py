@@ -1,0 +1,433 @@
+"""A sequence as a stepwise Gymnasium environment that emits frames and detections and scores tracks.
+
+One episode is one video, played frame by frame; ``reset()`` moves to the next video of the selected
+sequences (a protocol split, or a given list), or to ``options={"sequence": NAME}``.
+
+Observation (``spaces.Dict``):
+    ``frame``       uint8 (H, W, 3) RGB, only when ``with_frames=True`` (trackers without pixels skip decoding);
+    ``detections``  (N, 5) float64 ``x y w h score`` in the detection source's order (a stacked
+                    ``spaces.Sequence`` of Box rows: Gymnasium's own variable-length space, which ``check_env``
+                    accepts and which stacks to one array instead of a tuple of rows);
+    ``frame_index`` the 1-based frame number;
+    ``sequence``    the video's name.
+Sequence metadata (size, fps, length) is in ``info["sequence_info"]`` from ``reset``.
+
+Action (``spaces.Dict``):
+    ``tracks``      stacked Sequence of {``id``: int64 >= 1, ``box``: float64 ``x y w h``}: this frame's boxes;
+    ``revisions``   stacked Sequence of {``frame``, ``id``, ``box``, ``keep``}: changes to frames up to the current
+                    one (keep 1 sets a box, keep 0 deletes it). Trackers whose output is only final later (IOU's
+                    end-of-track length test, V-IOU's backward gap filling) use it; most leave it empty.
+
+Reward: ``-(FN_t + FP_t + IDSW_t) / G`` per frame, G the number of scored GT boxes of the video, so that
+``1 + episode return == MOTA`` exactly. Revisions change frames already scored: the terminal step's reward
+then also carries the difference, so the return is still ``MOTA - 1`` of the final result. The terminal
+``info["metrics"]`` holds the full metric set of the episode (keys as ``mot-bench eval --json``).
+
+Invalid actions raise :class:`~mot_bench.errors.ActionError` naming the problem; nothing is scored from them.
+"""
+from __future__ import annotations
+
+import zlib
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mot_bench.data.sequence import Dataset, Sequence, Tracks
+from mot_bench.errors import ActionError, ConfigError
+
+MAX_TRACK_ID = 2**31 - 1
+NAME_CHARSET = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.+ ")
+
+
+class TrackActionSpace(spaces.Dict):
+    """The action space; ``sample()`` draws *valid* actions (distinct ids, no revisions) for ``check_env``."""
+
+    def sample(self, mask: Any = None, probability: Any = None) -> dict[str, Any]:  # type: ignore[override]
+        track_space = self.spaces["tracks"].feature_space  # type: ignore[attr-defined]
+        box_space = track_space.spaces["box"]
+        n = int(self.np_random.integers(0, 6))
+        ids = self.np_random.choice(np.arange(1, 1000, dtype=np.int64), size=n, replace=False)
+        low, high = box_space.low, box_space.high
+        boxes = self.np_random.uniform(low, high, size=(n, 4))
+        return {
+            "tracks": {"id": ids.astype(np.int64), "box": boxes.astype(np.float64)},
+            "revisions": {
+                "frame": np.zeros(0, dtype=np.int64),
+                "id": np.zeros(0, dtype=np.int64),
+                "box": np.zeros((0, 4), dtype=np.float64),
+                "keep": np.zeros(0, dtype=np.int64),
+            },
+        }
+
+
+def _name_of(detector: Any) -> str:
+    return getattr(detector, "name", type(detector).__name__)
+
+
+def _track_colour(track_id: int) -> tuple[int, int, int]:
+    h = zlib.crc32(str(track_id).encode())
+    return (64 + h % 192, 64 + (h >> 8) % 192, 64 + (h >> 16) % 192)
+
+
+class TrackingEnv(gym.Env):
+    """Multi-object tracking over the videos of a dataset, scored with the fixed mot-bench metrics."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        dataset: str | Dataset = "synthetic",
+        split: str = "test",
+        fold: int | None = 0,
+        sequences: list[str] | None = None,
+        detector: Any = "oracle",
+        detector_params: dict[str, Any] | None = None,
+        with_frames: bool = True,
+        render_mode: str | None = None,
+        max_id_gap: int | None = None,
+        protocol: str = "pdestre-v1",
+    ) -> None:
+        from mot_bench import plugins, protocol as protocol_mod
+        from mot_bench.data.specs import load_dataset
+
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode {render_mode!r}: only 'rgb_array' is supported")
+        self.render_mode = render_mode
+        self.dataset = dataset if isinstance(dataset, Dataset) else load_dataset(dataset)
+        if sequences is None:
+            if not protocol_mod.has_protocol(self.dataset):
+                fold = None
+            sequences = protocol_mod.select_sequences(self.dataset, split, fold, protocol)
+        unknown = [s for s in sequences if s not in self.dataset.sequences]
+        if unknown:
+            raise ConfigError(f"unknown sequence(s) {', '.join(unknown)} in dataset {self.dataset.spec!r}")
+        if not sequences:
+            raise ConfigError(f"no sequences selected from dataset {self.dataset.spec!r}")
+        self.sequence_names = list(sequences)
+        if isinstance(detector, str):
+            pairs = [f"{k}={v}" for k, v in (detector_params or {}).items()]
+            self.detector, self.detector_params = plugins.build("detectors", detector, pairs)
+            self.detector_name = detector
+        else:
+            self.detector, self.detector_params, self.detector_name = detector, dict(detector_params or {}), _name_of(detector)
+        self.with_frames = bool(with_frames)
+        self.max_id_gap = max_id_gap
+        seqs = [self.dataset[n] for n in self.sequence_names]
+        if self.with_frames or getattr(self.detector, "needs_frames", False):
+            missing = [s.name for s in seqs if not s.has_frames]
+            if missing:
+                raise ConfigError(
+                    f"sequence(s) {', '.join(missing)} have no frames; use with_frames=False and a detector "
+                    "that needs no pixels"
+                )
+        sizes = {(s.info.height, s.info.width) for s in seqs}
+        if self.with_frames and len(sizes) > 1:
+            raise ConfigError("the selected sequences have different frame sizes; make one environment per sequence")
+        height = max(s.info.height for s in seqs) or 1
+        width = max(s.info.width for s in seqs) or 1
+        longest = max(self._episode_length(s) for s in seqs)
+        self._width, self._height = width, height
+
+        obs: dict[str, spaces.Space] = {}
+        if self.with_frames:
+            obs["frame"] = spaces.Box(0, 255, shape=(height, width, 3), dtype=np.uint8)
+        inf = np.inf
+        obs["detections"] = spaces.Sequence(
+            spaces.Box(np.array([-inf, -inf, 0, 0, -inf]), np.full(5, inf), shape=(5,), dtype=np.float64), stack=True
+        )
+        obs["frame_index"] = spaces.Box(1, max(longest, 1), shape=(), dtype=np.int64)
+        obs["sequence"] = spaces.Text(max_length=128, min_length=1, charset="".join(sorted(NAME_CHARSET)))
+        self.observation_space = spaces.Dict(obs)
+        box = spaces.Box(
+            np.array([-width, -height, 0, 0], dtype=np.float64),
+            np.array([2 * width, 2 * height, 2 * width, 2 * height], dtype=np.float64),
+            dtype=np.float64,
+        )
+        track_id = spaces.Box(1, MAX_TRACK_ID, shape=(), dtype=np.int64)
+        self.action_space = TrackActionSpace(
+            {
+                "tracks": spaces.Sequence(spaces.Dict({"id": track_id, "box": box}), stack=True),
+                "revisions": spaces.Sequence(
+                    spaces.Dict({
+                        "frame": spaces.Box(1, max(longest, 1), shape=(), dtype=np.int64),
+                        "id": track_id,
+                        "box": box,
+                        "keep": spaces.Discrete(2),
+                    }),
+                    stack=True,
+                ),
+            }
+        )
+        self._next_index = 0
+        self._seq: Sequence | None = None
+
+    # --- episode bookkeeping -------------------------------------------------------------------------
+
+    @staticmethod
+    def _episode_length(seq: Sequence) -> int:
+        length = seq.info.length
+        if seq.gt is not None and len(seq.gt) and not seq.has_frames:
+            length = max(length, int(seq.gt.frames.max()))
+        return int(length)
+
+    @property
+    def sequence(self) -> Sequence:
+        if self._seq is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        return self._seq
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "sequence" in options:
+            name = options["sequence"]
+            if name not in self.sequence_names:
+                raise ConfigError(f"options['sequence']={name!r} is not one of this environment's sequences")
+            index = self.sequence_names.index(name)
+        else:
+            index = self._next_index
+        self._next_index = (index + 1) % len(self.sequence_names)
+        seq = self.dataset[self.sequence_names[index]]
+        self._seq = seq
+        # The detector's noise depends on (seed, sequence, frame) only, so episodes are reproducible.
+        self._detector_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self.detector.reset(seq, self._detector_seed)
+        self._length = self._episode_length(seq)
+        self._t = 1
+        self._result: dict[int, dict[int, np.ndarray]] = {}
+        self._last_seen: dict[int, int] = {}
+        self._revised = False
+        self._return = 0.0
+        self._last_frame_image: np.ndarray | None = None
+        self._scorer = None
+        self._gt_total = 0
+        if seq.gt is not None:
+            from mot_bench.metrics import SequenceScorer
+
+            self._scorer = SequenceScorer(seq.gt)
+            self._gt_total = int(seq.gt.evaluated.sum())
+        obs = self._observe()
+        info = {
+            "sequence_info": seq.info.as_dict(),
+            "frames_left": self._length - self._t,
+            "last_frame": self._t == self._length,
+            "detector_seed": self._detector_seed,
+        }
+        return obs, info
+
+    def _decode(self, t: int) -> np.ndarray | None:
+        seq = self.sequence
+        if not seq.has_frames or t > seq.info.length:
+            return None
+        return seq.frame(t)
+
+    def _observe(self) -> dict[str, Any]:
+        t = min(self._t, self._length)
+        need_pixels = self.with_frames or getattr(self.detector, "needs_frames", False)
+        image = self._decode(t) if need_pixels else None
+        self._last_frame_image = image
+        dets = np.asarray(self.detector.detect(t, image if getattr(self.detector, "needs_frames", False) else None),
+                          dtype=np.float64).reshape(-1, 5)
+        obs: dict[str, Any] = {}
+        if self.with_frames:
+            obs["frame"] = image
+        obs["detections"] = dets
+        obs["frame_index"] = np.array(t, dtype=np.int64)
+        obs["sequence"] = self.sequence.name
+        return obs
+
+    # --- action validation ---------------------------------------------------------------------------
+
+    def _check_boxes(self, boxes: Any, where: str, n: int) -> np.ndarray:
+        arr = np.asarray(boxes)
+        if arr.size == 0 and n == 0:
+            return np.zeros((0, 4), dtype=np.float64)
+        if arr.dtype.kind not in "fiu":
+            raise ActionError(f"{where}: boxes must be numeric, got dtype {arr.dtype}")
+        arr = arr.astype(np.float64).reshape(-1, 4) if arr.ndim == 2 and arr.shape[1] == 4 else arr
+        if arr.ndim != 2 or arr.shape != (n, 4):
+            raise ActionError(f"{where}: boxes must have shape ({n}, 4) 'x y w h', got {np.shape(boxes)}")
+        if not np.all(np.isfinite(arr)):
+            raise ActionError(f"{where}: boxes contain NaN or infinity")
+        if np.any(arr[:, 2:] <= 0):
+            i = int(np.flatnonzero(np.any(arr[:, 2:] <= 0, axis=1))[0])
+            raise ActionError(f"{where}: box {i} has a non-positive width or height {arr[i, 2:].tolist()}")
+        low = np.array([-self._width, -self._height, 0, 0])
+        high = np.array([2 * self._width, 2 * self._height, 2 * self._width, 2 * self._height])
+        bad = np.any((arr < low) | (arr > high), axis=1)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ActionError(f"{where}: box {i} {arr[i].tolist()} lies outside the allowed range {low.tolist()}..{high.tolist()}")
+        return arr
+
+    @staticmethod
+    def _check_ids(ids: Any, where: str) -> np.ndarray:
+        arr = np.asarray(ids)
+        if arr.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        if arr.dtype.kind not in "iu":
+            raise ActionError(f"{where}: track ids must be integers, got dtype {arr.dtype}")
+        arr = arr.astype(np.int64).reshape(-1) if arr.ndim <= 1 else arr
+        if arr.ndim != 1:
+            raise ActionError(f"{where}: track ids must be a 1-D array, got shape {np.shape(ids)}")
+        if np.any(arr < 1) or np.any(arr > MAX_TRACK_ID):
+            raise ActionError(f"{where}: track ids must be in 1..{MAX_TRACK_ID}, got {int(arr.min())}..{int(arr.max())}")
+        return arr
+
+    def _parse_action(self, action: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        if not isinstance(action, dict) or "tracks" not in action:
+            raise ActionError("action must be a dict with a 'tracks' entry ({'id': (N,), 'box': (N, 4)})")
+        extra = set(action) - {"tracks", "revisions"}
+        if extra:
+            raise ActionError(f"action has unknown entries {sorted(extra)}; expected 'tracks' and 'revisions'")
+        tracks = action["tracks"]
+        if not isinstance(tracks, dict) or set(tracks) != {"id", "box"}:
+            raise ActionError("action['tracks'] must be a dict with exactly the keys 'id' and 'box'")
+        ids = self._check_ids(tracks["id"], "tracks")
+        boxes = self._check_boxes(tracks["box"], "tracks", len(ids))
+        uniq, counts = np.unique(ids, return_counts=True)
+        if np.any(counts > 1):
+            raise ActionError(f"tracks: track id {int(uniq[counts > 1][0])} appears twice in frame {self._t}")
+        revisions = action.get("revisions")
+        rev = None
+        if revisions is not None:
+            if not isinstance(revisions, dict) or set(revisions) != {"frame", "id", "box", "keep"}:
+                raise ActionError("action['revisions'] must be a dict with the keys 'frame', 'id', 'box', 'keep'")
+            r_ids = self._check_ids(revisions["id"], "revisions")
+            r_frames = np.asarray(revisions["frame"])
+            r_keep = np.asarray(revisions["keep"])
+            n = len(r_ids)
+            if r_frames.size != n or r_keep.size != n:
+                raise ActionError("revisions: 'frame', 'id' and 'keep' must have the same length")
+            if n:
+                if r_frames.dtype.kind not in "iu" or r_keep.dtype.kind not in "iub":
+                    raise ActionError("revisions: 'frame' and 'keep' must be integers")
+                r_frames = r_frames.astype(np.int64).reshape(-1)
+                r_keep = r_keep.astype(np.int64).reshape(-1)
+                if np.any((r_frames < 1) | (r_frames > self._t)):
+                    raise ActionError(f"revisions: frames must be in 1..{self._t} (the current frame), got "
+                                      f"{int(r_frames.min())}..{int(r_frames.max())}")
+                if np.any((r_keep != 0) & (r_keep != 1)):
+                    raise ActionError("revisions: 'keep' must be 0 (delete) or 1 (set)")
+                r_boxes = np.asarray(revisions["box"], dtype=np.float64).reshape(n, 4)
+                kept = r_keep == 1
+                self._check_boxes(r_boxes[kept], "revisions", int(kept.sum()))
+                pairs = r_frames * (MAX_TRACK_ID + 1) + r_ids
+                if len(np.unique(pairs)) != n:
+                    raise ActionError("revisions: a (frame, id) pair appears twice")
+                rev = np.column_stack([r_frames, r_ids, r_boxes, r_keep]).astype(np.float64)
+        return ids, boxes, rev
+
+    def _check_id_reuse(self, ids: np.ndarray) -> None:
+        if self.max_id_gap is None:
+            return
+        for i in ids.tolist():
+            last = self._last_seen.get(i)
+            if last is not None and self._t - last - 1 > self.max_id_gap:
+                raise ActionError(
+                    f"track id {i} reappears in frame {self._t} after {self._t - last - 1} frames without it; "
+                    f"this environment forbids reusing an id for a distinct track (max_id_gap={self.max_id_gap})"
+                )
+
+    # --- stepping ------------------------------------------------------------------------------------
+
+    def step(self, action: Any):
+        seq = self.sequence
+        if self._t > self._length:
+            raise gym.error.ResetNeeded("the episode is over; call reset()")
+        ids, boxes, rev = self._parse_action(action)
+        self._check_id_reuse(ids)
+        t = self._t
+        self._result[t] = {int(i): b for i, b in zip(ids.tolist(), boxes)}
+        for i in ids.tolist():
+            self._last_seen[i] = t
+        if rev is not None and len(rev):
+            self._apply_revisions(rev)
+        reward = 0.0
+        info: dict[str, Any] = {"frame": t}
+        if self._scorer is not None:
+            frame_tracks = self._result[t]
+            counts = self._scorer.update(
+                t,
+                np.fromiter(frame_tracks.keys(), dtype=np.int64, count=len(frame_tracks)),
+                np.array(list(frame_tracks.values()), dtype=np.float64).reshape(-1, 4),
+            )
+            errors = counts.fn + counts.fp + counts.idsw
+            reward = -errors / self._gt_total if self._gt_total else 0.0
+            info.update(fn=counts.fn, fp=counts.fp, idsw=counts.idsw)
+        self._t += 1
+        terminated = self._t > self._length
+        if terminated:
+            metrics = self._final_metrics()
+            if metrics is not None:
+                target = metrics["MOTA"] - 1.0 if self._gt_total else 0.0
+                reward = target - self._return  # exact settlement, also when revisions changed scored frames
+                info["metrics"] = metrics
+            info["revised"] = self._revised
+        self._return += reward
+        obs = self._observe()
+        info["frames_left"] = max(self._length - self._t, 0)
+        info["last_frame"] = self._t == self._length
+        return obs, float(reward), terminated, False, info
+
+    def _apply_revisions(self, rev: np.ndarray) -> None:
+        t = self._t
+        for frame, tid, x, y, w, h, keep in rev.tolist():
+            frame, tid = int(frame), int(tid)
+            if frame < t:
+                self._revised = True
+            tracks = self._result.setdefault(frame, {})
+            if keep:
+                tracks[tid] = np.array([x, y, w, h])
+            else:
+                tracks.pop(tid, None)
+
+    def _final_metrics(self) -> dict[str, Any] | None:
+        if self._scorer is None:
+            return None
+        if not self._revised:
+            return self._scorer.compute()
+        from mot_bench.metrics import evaluate_sequence
+
+        return evaluate_sequence(self.sequence.gt, self.result())
+
+    def result(self) -> Tracks:
+        """The tracks reported so far (revisions applied), ordered by frame then id."""
+        frames, ids, boxes = [], [], []
+        for frame in sorted(self._result):
+            for tid, box in sorted(self._result[frame].items()):
+                frames.append(frame)
+                ids.append(tid)
+                boxes.append(box)
+        if not frames:
+            return Tracks.empty()
+        return Tracks(np.array(frames), np.array(ids), np.array(boxes), np.ones(len(frames)))
+
+    # --- rendering -----------------------------------------------------------------------------------
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        seq = self.sequence
+        t = min(max(self._t - 1, 1), self._length)
+        image = self._decode(t)
+        if image is None:
+            canvas = np.full((self._height, self._width, 3), 40, dtype=np.uint8)
+        else:
+            canvas = np.ascontiguousarray(image.copy())
+        if seq.gt is not None:
+            for r in seq.gt.rows(t):
+                if seq.gt.evaluated[r]:
+                    x, y, w, h = seq.gt.boxes[r]
+                    cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), (255, 255, 255), 1)
+        for tid, (x, y, w, h) in self._result.get(t, {}).items():
+            colour = _track_colour(tid)
+            cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), colour, 2)
+            cv2.putText(canvas, str(tid), (int(x), max(int(y) - 3, 10)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1,
+                        cv2.LINE_AA)
+        cv2.putText(canvas, f"{seq.name}  frame {t}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 0), 1,
+                    cv2.LINE_AA)
+        return canvas

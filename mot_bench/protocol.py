@@ -1,0 +1,73 @@
+"""Which sequences a command plays: protocol splits for P-DESTRE-style datasets, everything for the others.
+
+P-DESTRE and the embedded synthetic benchmark follow the versioned ``pdestre-v1`` protocol (folds of
+learning / validation / test videos). MOTChallenge, VisDrone and plain-video datasets carry no such
+protocol here, so they are played whole (split ``all``) and reported without folds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mot_bench.data.sequence import Dataset
+from mot_bench.errors import ConfigError
+
+DEFAULT_PROTOCOL = "pdestre-v1"
+PROTOCOL_KINDS = ("synthetic", "pdestre")
+SPLITS = ("learning", "validation", "test", "all")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One unit of work: a sequence played in a fold (fold None for datasets without a protocol)."""
+
+    fold: int | None
+    sequence: str
+
+    @property
+    def key(self) -> str:
+        return self.sequence if self.fold is None else f"fold{self.fold}/{self.sequence}"
+
+
+def has_protocol(dataset: Dataset) -> bool:
+    return dataset.kind in PROTOCOL_KINDS
+
+
+def parse_folds(value: str | int | None, dataset: Dataset, task: str = "tracking") -> list[int | None]:
+    """``"all"``, an integer, or None (the default: fold 0 for protocol datasets)."""
+    if not has_protocol(dataset):
+        if value not in (None, "all", 0, "0"):
+            raise ConfigError(f"--fold {value}: dataset kind {dataset.kind!r} has no protocol folds; leave --fold out")
+        return [None]
+    from mot_bench.data.splits import fold_count
+
+    count = fold_count(task)
+    if value is None:
+        return [0]
+    if value == "all":
+        return list(range(count))
+    try:
+        fold = int(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"--fold {value!r}: expected an integer in 0..{count - 1} or 'all'") from None
+    if not 0 <= fold < count:
+        raise ConfigError(f"--fold {fold}: out of range, valid folds are 0..{count - 1} or 'all'")
+    return [fold]
+
+
+def select_sequences(dataset: Dataset, split: str, fold: int | None, protocol: str = DEFAULT_PROTOCOL) -> list[str]:
+    """Names of the sequences of ``split`` in ``fold`` (protocol datasets) or all of them (others)."""
+    if split not in SPLITS:
+        raise ConfigError(f"--split {split!r}: expected one of {', '.join(SPLITS)}")
+    if split == "all" or not has_protocol(dataset) or fold is None:
+        if has_protocol(dataset) and split != "all" and fold is None:
+            raise ConfigError(f"split {split!r} of a protocol dataset needs a fold")
+        return dataset.names()
+    from mot_bench.data.splits import tracking_split
+
+    parts = tracking_split(dataset, fold, protocol=protocol)
+    return list(getattr(parts, split))
+
+
+def cells(dataset: Dataset, split: str, folds: list[int | None], protocol: str = DEFAULT_PROTOCOL) -> list[Cell]:
+    """All (fold, sequence) cells of a run, in a fixed order."""
+    return [Cell(fold, name) for fold in folds for name in select_sequences(dataset, split, fold, protocol)]

@@ -1,0 +1,185 @@
+"""Play trackers through the environments: one (fold, sequence) cell at a time, failures contained.
+
+A cell builds its own tracker and detector from names and parameters, so cells are independent and can
+run in any order or process with identical results. A tracker that raises, overruns its per-frame time
+budget or returns malformed tracks fails *that cell* (the reason is recorded) and the run goes on.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+import time
+import traceback
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Iterator
+
+import numpy as np
+
+from mot_bench import plugins
+from mot_bench.data.sequence import Dataset, Tracks
+from mot_bench.errors import ActionError, MotBenchError
+from mot_bench.protocol import Cell
+from mot_bench.tracker import TrackUpdate
+
+
+class TrackerTimeout(Exception):
+    """The tracker spent longer than its per-frame budget on one frame."""
+
+
+@contextmanager
+def time_budget(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`TrackerTimeout` if the block runs longer than ``seconds`` (main thread, Unix only).
+
+    Uses ``SIGALRM``: pure-Python code is interrupted at once; a long call inside a C extension is
+    interrupted when it returns. Elsewhere (other threads, Windows) the budget is not enforced.
+    """
+    usable = seconds is not None and seconds > 0 and hasattr(signal, "setitimer") and (
+        threading.current_thread() is threading.main_thread()
+    )
+    if not usable:
+        yield
+        return
+
+    def on_alarm(signum: int, frame: Any) -> None:
+        raise TrackerTimeout(f"tracker exceeded its per-frame budget of {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def update_to_action(update: TrackUpdate) -> dict[str, Any]:
+    """Convert a tracker's :class:`TrackUpdate` into the environment's action dict."""
+    tracks = np.asarray(update.tracks, dtype=np.float64).reshape(-1, 5)
+    ids = tracks[:, 0]
+    if not np.all(np.isfinite(ids)) or not np.all(ids == np.round(ids)):
+        raise ActionError("tracker returned non-integer track ids")
+    rev = np.asarray(update.revisions, dtype=np.float64).reshape(-1, 7)
+    if not np.all(np.isfinite(rev[:, [0, 1, 6]])) or not np.all(rev[:, [0, 1, 6]] == np.round(rev[:, [0, 1, 6]])):
+        raise ActionError("tracker returned revisions with non-integer frame, id or keep")
+    return {
+        "tracks": {"id": ids.astype(np.int64), "box": tracks[:, 1:5]},
+        "revisions": {
+            "frame": rev[:, 0].astype(np.int64),
+            "id": rev[:, 1].astype(np.int64),
+            "box": rev[:, 2:6],
+            "keep": rev[:, 6].astype(np.int64),
+        },
+    }
+
+
+class TrackerAgent:
+    """Drives a tracker plug-in through a :class:`~mot_bench.envs.TrackingEnv` episode."""
+
+    def __init__(self, tracker: Any, frame_budget: float | None = None) -> None:
+        self.tracker = tracker
+        self.frame_budget = frame_budget
+
+    def begin(self, info: dict[str, Any]) -> None:
+        from mot_bench.data.sequence import SequenceInfo
+
+        with time_budget(self.frame_budget):
+            self.tracker.reset(SequenceInfo(**info["sequence_info"]))
+
+    def act(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
+        frame = obs.get("frame")
+        with time_budget(self.frame_budget):
+            update = TrackUpdate.coerce(self.tracker.update(obs["detections"], frame))
+            if info.get("last_frame"):
+                final = self.tracker.finish()
+                if final is not None:
+                    update = update.merged(TrackUpdate.coerce(final))
+        return update_to_action(update)
+
+
+@dataclass
+class RunSpec:
+    """Everything that determines a run's numbers (recorded in its config.json)."""
+
+    tracker: str
+    tracker_params: list[str] = field(default_factory=list)
+    detector: str = "oracle"
+    detector_params: list[str] = field(default_factory=list)
+    seed: int = 0
+    frame_budget: float | None = None
+
+
+@dataclass
+class CellResult:
+    cell: Cell
+    status: str  # "ok" | "failed"
+    error: str | None = None
+    metrics: dict[str, Any] | None = None
+    tracks: Tracks | None = None
+    frames: int = 0
+    seconds: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "fold": self.cell.fold,
+            "sequence": self.cell.sequence,
+            "status": self.status,
+            "error": self.error,
+            "metrics": self.metrics,
+            "frames": self.frames,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+def needs_frames(spec: RunSpec) -> bool:
+    tracker_cls = plugins.resolve("trackers", spec.tracker).load()
+    return bool(getattr(tracker_cls, "needs_frames", False))
+
+
+def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) -> CellResult:
+    """Play one sequence with a fresh tracker; never raises for tracker faults (they fail the cell)."""
+    from mot_bench.envs.tracking import TrackingEnv
+
+    started = time.perf_counter()
+    tracker, _ = plugins.build("trackers", spec.tracker, spec.tracker_params)
+    detector, _ = plugins.build("detectors", spec.detector, spec.detector_params)
+    env = TrackingEnv(
+        dataset,
+        sequences=[cell.sequence],
+        detector=detector,
+        with_frames=bool(getattr(tracker, "needs_frames", False)),
+    )
+    agent = TrackerAgent(tracker, spec.frame_budget)
+    frames = 0
+
+    def failed(reason: str) -> CellResult:
+        return CellResult(cell, "failed", reason, frames=frames, seconds=time.perf_counter() - started)
+
+    obs, info = env.reset(seed=spec.seed)
+    terminated = False
+    while True:
+        try:
+            if frames == 0:
+                agent.begin(info)
+            action = agent.act(obs, info)
+        except (TrackerTimeout, ActionError) as exc:
+            return failed(f"frame {frames + 1}: {exc}")
+        except MotBenchError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - whatever the tracker plug-in raises fails its cell
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            return failed(f"frame {frames + 1}: tracker raised {type(exc).__name__}: {exc} "
+                          f"(at {where.filename}:{where.lineno})")
+        try:
+            obs, _, terminated, _, info = env.step(action)
+        except ActionError as exc:
+            return failed(f"frame {frames + 1}: malformed tracks: {exc}")
+        frames += 1
+        if on_frame is not None:
+            on_frame()
+        if terminated:
+            break
+    return CellResult(
+        cell, "ok", metrics=info.get("metrics"), tracks=env.result(), frames=frames,
+        seconds=time.perf_counter() - started,
+    )

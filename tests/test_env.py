@@ -1,0 +1,203 @@
+"""The tracking environment: spaces, check_env, reward = MOTA - 1, revisions, invalid actions, rendering."""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from conftest import walking_dataset
+from mot_bench.envs.tracking import TrackingEnv
+from mot_bench.errors import ActionError, ConfigError
+from mot_bench.metrics import evaluate_sequence
+from mot_bench.runner import update_to_action
+from mot_bench.tracker import TrackUpdate
+
+
+def gt_action(env: TrackingEnv, frame: int) -> dict:
+    gt = env.sequence.gt
+    rows = gt.rows(frame)
+    return {"tracks": {"id": gt.ids[rows].astype(np.int64), "box": gt.boxes[rows]}}
+
+
+def play(env: TrackingEnv, policy, seed: int = 0):
+    obs, info = env.reset(seed=seed)
+    total, terminated, steps = 0.0, False, 0
+    while not terminated:
+        obs, reward, terminated, truncated, info = env.step(policy(env, int(obs["frame_index"])))
+        assert not truncated
+        total += reward
+        steps += 1
+    return total, info, steps
+
+
+@pytest.mark.parametrize("with_frames", [True, False])
+def test_check_env_passes(walk, with_frames):
+    env = TrackingEnv(walk, sequences=["walk"], with_frames=with_frames, render_mode="rgb_array")
+    check_env(env, skip_render_check=False)
+
+
+def test_observation_contents(walk):
+    env = TrackingEnv(walk, sequences=["walk"], detector_params={"fp_rate": 0.0, "miss_rate": 0.0})
+    obs, info = env.reset(seed=1)
+    assert obs["frame"].shape == (120, 160, 3) and obs["frame"].dtype == np.uint8
+    assert obs["detections"].shape[1] == 5 and obs["frame_index"] == 1 and obs["sequence"] == "walk"
+    assert info["sequence_info"]["length"] == 20 and info["frames_left"] == 19
+    assert env.observation_space.contains(obs)
+    no_frames = TrackingEnv(walk, sequences=["walk"], with_frames=False)
+    obs2, _ = no_frames.reset(seed=1)
+    assert "frame" not in obs2
+
+
+def test_perfect_tracks_score_one(walk):
+    env = TrackingEnv(walk, sequences=["walk"])
+    total, info, steps = play(env, gt_action)
+    assert steps == 20
+    metrics = info["metrics"]
+    assert metrics["MOTA"] == pytest.approx(1.0) and metrics["IDF1"] == pytest.approx(1.0)
+    assert metrics["HOTA"] == pytest.approx(1.0)
+    assert total == pytest.approx(0.0, abs=1e-12)
+
+
+def test_return_equals_mota_minus_one_for_noisy_tracks(walk):
+    rng = np.random.default_rng(3)
+
+    def noisy(env, frame):
+        a = gt_action(env, frame)
+        ids = a["tracks"]["id"].copy()
+        boxes = a["tracks"]["box"] + rng.normal(0, 3.0, size=a["tracks"]["box"].shape)
+        keep = rng.random(len(ids)) > 0.2
+        if frame % 7 == 0 and len(ids) >= 2:
+            ids[[0, 1]] = ids[[1, 0]]  # an identity switch
+        return {"tracks": {"id": ids[keep], "box": boxes[keep]}}
+
+    env = TrackingEnv(walk, sequences=["walk"])
+    total, info, _ = play(env, noisy)
+    assert 1.0 + total == pytest.approx(info["metrics"]["MOTA"], abs=1e-12)
+    assert info["metrics"]["IDSW"] > 0 and info["metrics"]["FN"] > 0
+    again = evaluate_sequence(env.sequence.gt, env.result())
+    assert again["MOTA"] == pytest.approx(info["metrics"]["MOTA"])
+
+
+def test_random_action_episode_is_consistent(walk):
+    env = TrackingEnv(walk, sequences=["walk"])
+    env.action_space.seed(5)
+    total, info, _ = play(env, lambda e, f: e.action_space.sample())
+    assert 1.0 + total == pytest.approx(info["metrics"]["MOTA"], abs=1e-12)
+    assert info["metrics"]["MOTA"] < 0.2
+
+
+def test_revisions_settle_at_the_terminal_step(walk):
+    """Deleting a track retroactively (as IOU does) changes MOTA; the return still equals MOTA - 1."""
+
+    def policy(env, frame):
+        a = gt_action(env, frame)
+        if frame == env.sequence.info.length:
+            # delete every box of track 1 in all frames so far, including this one
+            n = frame
+            a["revisions"] = {"frame": np.arange(1, n + 1), "id": np.ones(n, dtype=np.int64),
+                              "box": np.zeros((n, 4)), "keep": np.zeros(n, dtype=np.int64)}
+        return a
+
+    env = TrackingEnv(walk, sequences=["walk"])
+    total, info, _ = play(env, policy)
+    assert info["revised"] is True
+    assert info["metrics"]["MOTA"] == pytest.approx(2 / 3)
+    assert 1.0 + total == pytest.approx(info["metrics"]["MOTA"], abs=1e-12)
+    assert 1 not in set(env.result().ids.tolist())
+
+
+def test_same_seed_same_detections(walk):
+    env = TrackingEnv(walk, sequences=["walk"])
+    a, _ = env.reset(seed=11)
+    b, _ = env.reset(seed=11)
+    c, _ = env.reset(seed=12)
+    np.testing.assert_array_equal(a["detections"], b["detections"])
+    other = TrackingEnv(walk, sequences=["walk"])
+    d, _ = other.reset(seed=11)
+    np.testing.assert_array_equal(a["detections"], d["detections"])
+    env2 = TrackingEnv(walk, sequences=["walk"], detector_params={"fp_rate": 3.0})
+    e, _ = env2.reset(seed=12)
+    assert not np.array_equal(c["detections"], e["detections"]) or len(c["detections"]) == 0
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        ({"tracks": {"id": np.array([1, 2]), "box": np.ones((3, 4))}}, "shape"),
+        ({"tracks": {"id": np.array([1.5]), "box": np.ones((1, 4))}}, "integers"),
+        ({"tracks": {"id": np.array([1]), "box": np.array([[1.0, 2.0, np.nan, 4.0]])}}, "NaN"),
+        ({"tracks": {"id": np.array([1]), "box": np.array([[1.0, 2.0, -3.0, 4.0]])}}, "non-positive"),
+        ({"tracks": {"id": np.array([4, 4]), "box": np.ones((2, 4))}}, "twice"),
+        ({"tracks": {"id": np.array([0]), "box": np.ones((1, 4))}}, "1.."),
+        ({"tracks": {"id": np.array([1]), "box": np.array([[1e6, 2.0, 3.0, 4.0]])}}, "outside"),
+        ({"boxes": np.ones((1, 4))}, "'tracks'"),
+        ({"tracks": {"id": np.array([1]), "box": np.ones((1, 4))}, "extra": 1}, "unknown entries"),
+        ({"tracks": {"id": np.array([1]), "box": np.ones((1, 4))},
+          "revisions": {"frame": np.array([5]), "id": np.array([1]), "box": np.ones((1, 4)), "keep": np.array([1])}},
+         "current frame"),
+    ],
+)
+def test_invalid_actions_raise_and_score_nothing(walk, action, message):
+    env = TrackingEnv(walk, sequences=["walk"])
+    env.reset(seed=0)
+    with pytest.raises(ActionError, match=message):
+        env.step(action)
+    assert env.result().frames.size == 0  # nothing stored
+    env.step(gt_action(env, 1))  # the episode goes on from the same frame
+    assert env.result().frames.tolist() == [1, 1, 1]
+
+
+def test_id_reuse_forbidden_when_asked(walk):
+    env = TrackingEnv(walk, sequences=["walk"], max_id_gap=2)
+    env.reset(seed=0)
+    box = np.array([[10.0, 10.0, 5.0, 5.0]])
+    env.step({"tracks": {"id": np.array([9]), "box": box}})
+    for _ in range(3):
+        env.step({"tracks": {"id": np.zeros(0, dtype=np.int64), "box": np.zeros((0, 4))}})
+    with pytest.raises(ActionError, match="reappears"):
+        env.step({"tracks": {"id": np.array([9]), "box": box}})
+
+
+def test_render_draws_boxes(walk):
+    env = TrackingEnv(walk, sequences=["walk"], render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(gt_action(env, 1))
+    image = env.render()
+    assert image.shape == (120, 160, 3) and image.dtype == np.uint8
+    assert not np.array_equal(image, walk["walk"].frame(1))
+
+
+def test_step_after_end_and_before_reset(walk):
+    env = TrackingEnv(walk, sequences=["walk"])
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(gt_action)
+    play(env, gt_action)
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step({"tracks": {"id": np.zeros(0, dtype=np.int64), "box": np.zeros((0, 4))}})
+
+
+def test_bad_configuration(walk):
+    with pytest.raises(ConfigError, match="unknown sequence"):
+        TrackingEnv(walk, sequences=["nope"])
+    with pytest.raises(ConfigError, match="render_mode"):
+        TrackingEnv(walk, sequences=["walk"], render_mode="human")
+    no_pixels = walking_dataset(with_frames=False)
+    with pytest.raises(ConfigError, match="no frames"):
+        TrackingEnv(no_pixels, sequences=["walk"], with_frames=True)
+    TrackingEnv(no_pixels, sequences=["walk"], with_frames=False)
+
+
+def test_update_to_action_round_trip():
+    update = TrackUpdate(tracks=np.array([[3, 1.0, 2.0, 3.0, 4.0]]),
+                         revisions=np.array([[1, 3, 0.0, 0.0, 1.0, 1.0, 0]]))
+    action = update_to_action(update)
+    assert action["tracks"]["id"].tolist() == [3] and action["revisions"]["keep"].tolist() == [0]
+    with pytest.raises(ActionError, match="non-integer"):
+        update_to_action(TrackUpdate(tracks=np.array([[1.5, 1, 2, 3, 4]])))
+
+
+def test_registered_ids_make_envs():
+    import mot_bench  # noqa: F401  - importing registers the envs
+
+    assert "mot_bench/Tracking-v0" in gym.registry and "mot_bench/TrackingNoFrames-v0" in gym.registry
