@@ -184,6 +184,7 @@ def execute_run(request: RunRequest, progress: bool = True) -> RunOutcome:
     from mot_bench.data.mot import read_mot_results, write_mot_results
     from mot_bench.data.specs import load_dataset
     from mot_bench.metrics import METRICS_VERSION
+    from mot_bench.overlay import write_overlay_video
 
     dataset = load_dataset(request.dataset, skip_bad=request.skip_bad)
     tracker_cls = plugins.resolve("trackers", request.tracker).load()
@@ -242,6 +243,9 @@ def execute_run(request: RunRequest, progress: bool = True) -> RunOutcome:
     def finish(res: CellResult) -> None:
         if res.status == "ok" and res.tracks is not None:
             write_mot_results(result_path(output, res.cell), res.tracks)
+            seq = dataset[res.cell.sequence]
+            if seq.gt is None and seq.has_frames:  # nothing to score: show the tracks instead
+                write_overlay_video(seq, res.tracks, result_path(output, res.cell).with_suffix(".overlay.mp4"))
         write_json_atomic(cell_path(output, res.cell), res.summary())
         results[res.cell.key] = res
 

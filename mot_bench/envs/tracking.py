@@ -27,10 +27,8 @@ Invalid actions raise :class:`~mot_bench.errors.ActionError` naming the problem;
 """
 from __future__ import annotations
 
-import zlib
 from typing import Any
 
-import cv2
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -65,11 +63,6 @@ class TrackActionSpace(spaces.Dict):
 
 def _name_of(detector: Any) -> str:
     return getattr(detector, "name", type(detector).__name__)
-
-
-def _track_colour(track_id: int) -> tuple[int, int, int]:
-    h = zlib.crc32(str(track_id).encode())
-    return (64 + h % 192, 64 + (h >> 8) % 192, 64 + (h >> 16) % 192)
 
 
 class TrackingEnv(gym.Env):
@@ -411,23 +404,15 @@ class TrackingEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        from mot_bench.overlay import draw_frame
+
         seq = self.sequence
         t = min(max(self._t - 1, 1), self._length)
         image = self._decode(t)
         if image is None:
-            canvas = np.full((self._height, self._width, 3), 40, dtype=np.uint8)
-        else:
-            canvas = np.ascontiguousarray(image.copy())
+            image = np.full((self._height, self._width, 3), 40, dtype=np.uint8)
+        gt_boxes = None
         if seq.gt is not None:
-            for r in seq.gt.rows(t):
-                if seq.gt.evaluated[r]:
-                    x, y, w, h = seq.gt.boxes[r]
-                    cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), (255, 255, 255), 1)
-        for tid, (x, y, w, h) in self._result.get(t, {}).items():
-            colour = _track_colour(tid)
-            cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), colour, 2)
-            cv2.putText(canvas, str(tid), (int(x), max(int(y) - 3, 10)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1,
-                        cv2.LINE_AA)
-        cv2.putText(canvas, f"{seq.name}  frame {t}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 0), 1,
-                    cv2.LINE_AA)
-        return canvas
+            rows = seq.gt.rows(t)
+            gt_boxes = seq.gt.boxes[rows[seq.gt.evaluated[rows]]]
+        return draw_frame(image, self._result.get(t, {}), gt_boxes, caption=f"{seq.name}  frame {t}")
