@@ -29,7 +29,7 @@ from mot_bench.data.sequence import Dataset, Tracks
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, cells, has_protocol, parse_folds
-from mot_bench.runner import CellResult, RunSpec, run_cell
+from mot_bench.runner import CellResult, RunSpec, is_fold_aware, run_cell
 
 RATIO_KEYS = ("MOTA", "MOTP", "IDF1", "IDP", "IDR", "Precision", "Recall", "F1", "HOTA", "DetA", "AssA")
 COUNT_KEYS = ("IDSW", "FP", "FN", "MT", "PT", "ML", "Frag")
@@ -229,12 +229,18 @@ def execute_run(request: RunRequest, progress: bool = True) -> RunOutcome:
 
     results: dict[str, CellResult] = {}
     pending: list[Cell] = []
+    fold_aware = is_fold_aware(request.tracker)
+    first_play: dict[str, Cell] = {}  # fold-independent trackers: each video is played once
+    copies: list[tuple[Cell, Cell]] = []
     for cell in todo:
         done = _load_done_cell(output, cell, read_mot_results) if reusable else None
         if done is not None:
             results[cell.key] = done
+        elif not fold_aware and cell.sequence in first_play:
+            copies.append((cell, first_play[cell.sequence]))
         else:
             pending.append(cell)
+            first_play.setdefault(cell.sequence, cell)
 
     total_frames = sum(dataset[c.sequence].info.length for c in pending)
     bar = tqdm(total=total_frames, unit="frame", desc=f"{request.tracker} ({len(pending)} sequences)",
@@ -264,6 +270,10 @@ def execute_run(request: RunRequest, progress: bool = True) -> RunOutcome:
                 finish(run_cell(dataset, cell, spec, on_frame=lambda: bar.update(1)))
     finally:
         bar.close()
+    for cell, source in copies:
+        if source.key in results:
+            played = results[source.key]
+            finish(CellResult(cell, played.status, played.error, played.metrics, played.tracks, played.frames, 0.0))
 
     ordered = [results[c.key] for c in todo]
     metrics = aggregate(ordered)

@@ -53,24 +53,34 @@ def time_budget(seconds: float | None) -> Iterator[None]:
         signal.signal(signal.SIGALRM, previous)
 
 
+_NO_REVISIONS = {
+    "frame": np.zeros(0, dtype=np.int64), "id": np.zeros(0, dtype=np.int64),
+    "box": np.zeros((0, 4)), "keep": np.zeros(0, dtype=np.int64),
+}
+
+
+def _as_int(values: np.ndarray, what: str) -> np.ndarray:
+    as_int = values.astype(np.int64)
+    if (as_int != values).any():  # NaN, infinity and fractions all differ from their integer cast
+        raise ActionError(f"tracker returned non-integer {what}")
+    return as_int
+
+
 def update_to_action(update: TrackUpdate) -> dict[str, Any]:
     """Convert a tracker's :class:`TrackUpdate` into the environment's action dict."""
     tracks = np.asarray(update.tracks, dtype=np.float64).reshape(-1, 5)
-    ids = tracks[:, 0]
-    if not np.all(np.isfinite(ids)) or not np.all(ids == np.round(ids)):
-        raise ActionError("tracker returned non-integer track ids")
+    action: dict[str, Any] = {"tracks": {"id": _as_int(tracks[:, 0], "track ids"), "box": tracks[:, 1:5]}}
     rev = np.asarray(update.revisions, dtype=np.float64).reshape(-1, 7)
-    if not np.all(np.isfinite(rev[:, [0, 1, 6]])) or not np.all(rev[:, [0, 1, 6]] == np.round(rev[:, [0, 1, 6]])):
-        raise ActionError("tracker returned revisions with non-integer frame, id or keep")
-    return {
-        "tracks": {"id": ids.astype(np.int64), "box": tracks[:, 1:5]},
-        "revisions": {
-            "frame": rev[:, 0].astype(np.int64),
-            "id": rev[:, 1].astype(np.int64),
-            "box": rev[:, 2:6],
-            "keep": rev[:, 6].astype(np.int64),
-        },
+    if len(rev) == 0:
+        action["revisions"] = _NO_REVISIONS
+        return action
+    action["revisions"] = {
+        "frame": _as_int(rev[:, 0], "revision frames"),
+        "id": _as_int(rev[:, 1], "revision track ids"),
+        "box": rev[:, 2:6],
+        "keep": _as_int(rev[:, 6], "revision keep flags"),
     }
+    return action
 
 
 class TrackerAgent:
@@ -131,9 +141,19 @@ class CellResult:
         }
 
 
-def needs_frames(spec: RunSpec) -> bool:
-    tracker_cls = plugins.resolve("trackers", spec.tracker).load()
-    return bool(getattr(tracker_cls, "needs_frames", False))
+def is_fold_aware(tracker: str) -> bool:
+    """Trackers whose constructor takes ``fold`` (e.g. one trained model per fold) get the cell's fold.
+
+    Every other tracker's output on a video is the same in every fold, so a run plays each video once.
+    """
+    return "fold" in plugins.parameters_of(plugins.resolve("trackers", tracker).load())
+
+
+def fold_override(spec: RunSpec, cell: Cell) -> dict[str, Any]:
+    given = any(p.partition("=")[0].strip() == "fold" for p in spec.tracker_params)
+    if cell.fold is None or given or not is_fold_aware(spec.tracker):
+        return {}
+    return {"fold": cell.fold}
 
 
 def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) -> CellResult:
@@ -141,13 +161,14 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     from mot_bench.envs.tracking import TrackingEnv
 
     started = time.perf_counter()
-    tracker, _ = plugins.build("trackers", spec.tracker, spec.tracker_params)
+    tracker, _ = plugins.build("trackers", spec.tracker, spec.tracker_params, **fold_override(spec, cell))
     detector, _ = plugins.build("detectors", spec.detector, spec.detector_params)
     env = TrackingEnv(
         dataset,
         sequences=[cell.sequence],
         detector=detector,
         with_frames=bool(getattr(tracker, "needs_frames", False)),
+        reward_mode="episode",  # the run needs the final metrics only, not per-frame rewards
     )
     agent = TrackerAgent(tracker, spec.frame_budget)
     frames = 0

@@ -18,9 +18,12 @@ Action (``spaces.Dict``):
                     one (keep 1 sets a box, keep 0 deletes it). Trackers whose output is only final later (IOU's
                     end-of-track length test, V-IOU's backward gap filling) use it; most leave it empty.
 
-Reward: ``-(FN_t + FP_t + IDSW_t) / G`` per frame, G the number of scored GT boxes of the video, so that
-``1 + episode return == MOTA`` exactly. Revisions change frames already scored: the terminal step's reward
-then also carries the difference, so the return is still ``MOTA - 1`` of the final result. The terminal
+Reward (``reward_mode="frame"``, the default): ``-(FN_t + FP_t + IDSW_t) / G`` per frame, G the number of
+scored GT boxes of the video, so that ``1 + episode return == MOTA`` exactly. Revisions change frames already
+scored: the terminal step's reward then also carries the difference, so the return is still ``MOTA - 1`` of
+the final result (the episode is then scored twice: per frame, and once more at the end).
+``reward_mode="episode"`` scores nothing per frame (reward 0) and pays ``MOTA - 1`` at the terminal step:
+the same return, without per-frame scoring cost; ``mot-bench run`` uses it. The terminal
 ``info["metrics"]`` holds the full metric set of the episode (keys as ``mot-bench eval --json``).
 
 Invalid actions raise :class:`~mot_bench.errors.ActionError` naming the problem; nothing is scored from them.
@@ -82,6 +85,7 @@ class TrackingEnv(gym.Env):
         render_mode: str | None = None,
         max_id_gap: int | None = None,
         protocol: str = "pdestre-v1",
+        reward_mode: str = "frame",
     ) -> None:
         from mot_bench import plugins, protocol as protocol_mod
         from mot_bench.data.specs import load_dataset
@@ -108,6 +112,9 @@ class TrackingEnv(gym.Env):
             self.detector, self.detector_params, self.detector_name = detector, dict(detector_params or {}), _name_of(detector)
         self.with_frames = bool(with_frames)
         self.max_id_gap = max_id_gap
+        if reward_mode not in ("frame", "episode"):
+            raise ConfigError(f"reward_mode {reward_mode!r}: expected 'frame' or 'episode'")
+        self.reward_mode = reward_mode
         seqs = [self.dataset[n] for n in self.sequence_names]
         if self.with_frames or getattr(self.detector, "needs_frames", False):
             missing = [s.name for s in seqs if not s.has_frames]
@@ -123,6 +130,8 @@ class TrackingEnv(gym.Env):
         width = max(s.info.width for s in seqs) or 1
         longest = max(self._episode_length(s) for s in seqs)
         self._width, self._height = width, height
+        self._box_low = np.array([-width, -height, 0, 0], dtype=np.float64)
+        self._box_high = np.array([2 * width, 2 * height, 2 * width, 2 * height], dtype=np.float64)
 
         obs: dict[str, spaces.Space] = {}
         if self.with_frames:
@@ -196,12 +205,11 @@ class TrackingEnv(gym.Env):
         self._return = 0.0
         self._last_frame_image: np.ndarray | None = None
         self._scorer = None
-        self._gt_total = 0
-        if seq.gt is not None:
+        self._gt_total = int(seq.gt.evaluated.sum()) if seq.gt is not None else 0
+        if seq.gt is not None and self.reward_mode == "frame":
             from mot_bench.metrics import SequenceScorer
 
             self._scorer = SequenceScorer(seq.gt)
-            self._gt_total = int(seq.gt.evaluated.sum())
         obs = self._observe()
         info = {
             "sequence_info": seq.info.as_dict(),
@@ -243,17 +251,17 @@ class TrackingEnv(gym.Env):
         arr = arr.astype(np.float64).reshape(-1, 4) if arr.ndim == 2 and arr.shape[1] == 4 else arr
         if arr.ndim != 2 or arr.shape != (n, 4):
             raise ActionError(f"{where}: boxes must have shape ({n}, 4) 'x y w h', got {np.shape(boxes)}")
+        if (np.isfinite(arr).all() and (arr[:, 2:] > 0).all()
+                and (arr >= self._box_low).all() and (arr <= self._box_high).all()):
+            return arr  # the common case: one pass, no diagnosis needed
         if not np.all(np.isfinite(arr)):
             raise ActionError(f"{where}: boxes contain NaN or infinity")
         if np.any(arr[:, 2:] <= 0):
             i = int(np.flatnonzero(np.any(arr[:, 2:] <= 0, axis=1))[0])
             raise ActionError(f"{where}: box {i} has a non-positive width or height {arr[i, 2:].tolist()}")
-        low = np.array([-self._width, -self._height, 0, 0])
-        high = np.array([2 * self._width, 2 * self._height, 2 * self._width, 2 * self._height])
-        bad = np.any((arr < low) | (arr > high), axis=1)
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            raise ActionError(f"{where}: box {i} {arr[i].tolist()} lies outside the allowed range {low.tolist()}..{high.tolist()}")
+        i = int(np.flatnonzero(np.any((arr < self._box_low) | (arr > self._box_high), axis=1))[0])
+        raise ActionError(f"{where}: box {i} {arr[i].tolist()} lies outside the allowed range "
+                          f"{self._box_low.tolist()}..{self._box_high.tolist()}")
         return arr
 
     @staticmethod
@@ -281,12 +289,13 @@ class TrackingEnv(gym.Env):
             raise ActionError("action['tracks'] must be a dict with exactly the keys 'id' and 'box'")
         ids = self._check_ids(tracks["id"], "tracks")
         boxes = self._check_boxes(tracks["box"], "tracks", len(ids))
-        uniq, counts = np.unique(ids, return_counts=True)
-        if np.any(counts > 1):
+        if len(set(ids.tolist())) != len(ids):
+            uniq, counts = np.unique(ids, return_counts=True)
             raise ActionError(f"tracks: track id {int(uniq[counts > 1][0])} appears twice in frame {self._t}")
         revisions = action.get("revisions")
         rev = None
-        if revisions is not None:
+        if revisions is not None and not (isinstance(revisions, dict) and np.size(revisions.get("id", 1)) == 0
+                                          and set(revisions) == {"frame", "id", "box", "keep"}):
             if not isinstance(revisions, dict) or set(revisions) != {"frame", "id", "box", "keep"}:
                 raise ActionError("action['revisions'] must be a dict with the keys 'frame', 'id', 'box', 'keep'")
             r_ids = self._check_ids(revisions["id"], "revisions")
@@ -379,9 +388,9 @@ class TrackingEnv(gym.Env):
                 tracks.pop(tid, None)
 
     def _final_metrics(self) -> dict[str, Any] | None:
-        if self._scorer is None:
+        if self.sequence.gt is None:
             return None
-        if not self._revised:
+        if self._scorer is not None and not self._revised:
             return self._scorer.compute()
         from mot_bench.metrics import evaluate_sequence
 

@@ -1,0 +1,70 @@
+"""``mot-bench leaderboard``: show, update (re-run) or check (regression test) the committed leaderboard."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+DEFAULT_BOARD = Path("leaderboards")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "leaderboard",
+        help="show, update or check the leaderboard",
+        description=(
+            "Without options, print the leaderboard tables. --update re-runs the methods declared in "
+            "DIR/methods.json and rewrites their rows (the only way rows change). --check re-runs each method's "
+            "check folds and fails with a per-metric diff when a result moved beyond its tolerance."
+        ),
+    )
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--update", action="store_true", help="re-run methods and rewrite their rows")
+    mode.add_argument("--check", action="store_true", help="re-run the check folds and compare with the rows")
+    mode.add_argument("--json", action="store_true", help="print all rows as a JSON list")
+    mode.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    p.add_argument("--method", default=None, help="only this declared method")
+    p.add_argument("--leaderboard", type=Path, default=DEFAULT_BOARD, metavar="DIR",
+                   help="board folder holding methods.json (default: leaderboards/)")
+    p.add_argument("--readme", type=Path, default=Path("README.md"),
+                   help="README whose generated section --update refreshes (default: README.md, if it has markers)")
+    p.add_argument("--workers", type=int, default=1, help="parallel worker processes for runs (default 1)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from mot_bench import leaderboard as lb
+
+    board: Path = args.leaderboard
+    log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
+    if args.update:
+        rows = lb.update(board, args.method, args.workers, log=log)
+        refreshed = lb.update_readme(board, args.readme) if board.resolve() == (Path.cwd() / "leaderboards").resolve() else False
+        for data in lb.all_boards(board):
+            print(lb.render_terminal(data))
+            print()
+        print(f"updated {len(rows)} row(s) in {board}" + (f"; refreshed {args.readme}" if refreshed else ""))
+        return 0
+    if args.check:
+        problems = lb.check(board, args.method, args.workers, log=log)
+        if problems:
+            print(f"leaderboard check FAILED ({len(problems)} difference(s)):")
+            for line in problems:
+                print(f"  {line}")
+            print("if the change is intended, run 'mot-bench leaderboard --update' and say why in the commit")
+            return 1
+        print("leaderboard check passed: every checked result matches its committed row")
+        return 0
+    if args.json:
+        json.dump(lb.json_rows(board), sys.stdout, indent=1, sort_keys=True)
+        sys.stdout.write("\n")
+        return 0
+    boards = lb.all_boards(board)
+    if not boards:
+        print(f"no leaderboard rows in {board}")
+        return 0
+    for data in boards:
+        print(lb.render_markdown(data) if args.markdown else lb.render_terminal(data))
+        print()
+    return 0

@@ -1,0 +1,330 @@
+"""The regression leaderboard: rows produced by the project's own runs, re-checked in CI.
+
+Layout of a board folder (``leaderboards/`` by default, or ``--leaderboard DIR`` for a lab's own board):
+
+    methods.json                            what to run: per task, a list of method declarations
+    <benchmark>/<protocol>/<task>.json      one row per method (written only by ``--update``)
+    <benchmark>/<protocol>/<task>.md        the rendered table
+
+A method declaration: ``{"method": NAME, "tracker": ..., "params": [...], "detector": ..., "folds": "all",
+"check_folds": [0], "tolerance": 0.0}`` (tracking; re-ID and OOD tasks declare their own keys). ``--check``
+re-runs each declaration on its ``check_folds`` and compares every metric of those folds with the stored row:
+exactly (tolerance 0) for deterministic methods, within the declared tolerance for trained ones. A change in
+either direction fails; ``--update`` records the new truth.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from mot_bench.errors import ConfigError, DatasetFormatError
+from mot_bench.io import write_json_atomic, write_text_atomic
+
+BOARD_FORMAT = 1
+TASK_KEYS = {
+    "tracking": ("MOTA", "MOTP", "IDF1", "HOTA", "DetA", "AssA", "F1", "IDSW", "FP", "FN"),
+    "detection": ("AP",),
+    "reid": ("mAP", "Rank-1", "Rank-20", "MeanDirection"),
+    "ood": ("AUC-PR", "AUROC", "AUPR-OUT", "FPR95"),
+}
+COUNT_KEYS = {"IDSW", "FP", "FN", "MT", "PT", "ML", "Frag", "GT"}
+README_START, README_END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
+
+
+@dataclass
+class TaskResult:
+    """What a task runner returns for one method: per-fold metric dicts and the effective configuration."""
+
+    folds: dict[str, dict[str, Any]]
+    config: dict[str, Any]
+
+
+# --- task runners -------------------------------------------------------------------------------------
+
+def _run_tracking(decl: dict[str, Any], benchmark: str, folds: Any, workers: int) -> TaskResult:
+    from mot_bench.protocol_run import RunRequest, execute_run
+
+    with tempfile.TemporaryDirectory(prefix="mot-bench-board-") as tmp:
+        outcome = execute_run(
+            RunRequest(
+                tracker=decl["tracker"],
+                tracker_params=list(decl.get("params", [])),
+                detector=decl.get("detector"),
+                detector_params=list(decl.get("detector_params", [])),
+                dataset=benchmark,
+                split="test",
+                fold=folds,
+                seed=int(decl.get("seed", 0)),
+                workers=workers,
+                output=tmp,
+            ),
+            progress=False,
+        )
+    failed = outcome.failed_cells()
+    if failed:
+        raise ConfigError(f"method {decl['method']!r}: {len(failed)} sequence(s) failed, e.g. "
+                          f"{failed[0].cell.key}: {failed[0].error}")
+    per_fold = {fold: {k: v for k, v in m.items() if k != "counts"} for fold, m in outcome.metrics["folds"].items()}
+    return TaskResult(per_fold, outcome.config)
+
+
+TASK_RUNNERS: dict[str, Callable[[dict[str, Any], str, Any, int], TaskResult]] = {"tracking": _run_tracking}
+
+
+def register_task(task: str, runner: Callable[[dict[str, Any], str, Any, int], TaskResult]) -> None:
+    """Let the re-ID and OOD modules add their task runners without this module importing them."""
+    TASK_RUNNERS[task] = runner
+
+
+def _load_task_runners() -> None:
+    import importlib
+
+    for module in ("mot_bench.reid.board", "mot_bench.ood.board"):
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name is None or not module.startswith(exc.name):
+                raise
+
+
+# --- files --------------------------------------------------------------------------------------------
+
+def _read_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DatasetFormatError(f"{what} not found", path) from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DatasetFormatError(f"{what} is not valid JSON: {exc}", path) from None
+
+
+def load_methods(board: Path) -> dict[str, Any]:
+    decl = _read_json(board / "methods.json", "leaderboard method list")
+    if not isinstance(decl, dict) or "benchmark" not in decl or "tasks" not in decl:
+        raise DatasetFormatError("expected an object with 'benchmark' and 'tasks'", board / "methods.json")
+    for task, methods in decl["tasks"].items():
+        if task not in TASK_KEYS:
+            raise DatasetFormatError(f"unknown task {task!r} (valid: {', '.join(TASK_KEYS)})", board / "methods.json")
+        names = [m.get("method") for m in methods]
+        if None in names or len(set(names)) != len(names):
+            raise DatasetFormatError(f"task {task!r}: every method needs a unique 'method' name", board / "methods.json")
+    return decl
+
+
+def board_file(board: Path, benchmark: str, protocol: str, task: str) -> Path:
+    return board / benchmark.replace(":", "-") / protocol / f"{task}.json"
+
+
+def load_rows(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        return {"format": BOARD_FORMAT, "rows": []}
+    data = _read_json(path, "leaderboard file")
+    if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
+        raise DatasetFormatError("leaderboard file has no 'rows' list", path)
+    if data.get("format") != BOARD_FORMAT:
+        raise DatasetFormatError(f"leaderboard format {data.get('format')!r} is not {BOARD_FORMAT}", path)
+    return data
+
+
+def _mean_std(folds: dict[str, dict[str, Any]]) -> tuple[dict[str, float], dict[str, float]]:
+    keys = sorted({k for m in folds.values() for k, v in m.items() if isinstance(v, (int, float))})
+    mean, std = {}, {}
+    for key in keys:
+        values = [float(m[key]) for m in folds.values() if isinstance(m.get(key), (int, float))]
+        mu = sum(values) / len(values)
+        mean[key] = mu
+        std[key] = math.sqrt(sum((v - mu) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
+    return mean, std
+
+
+def _protocol_of(benchmark: str) -> str:
+    from mot_bench.protocol import DEFAULT_PROTOCOL
+
+    return DEFAULT_PROTOCOL
+
+
+# --- update / check -----------------------------------------------------------------------------------
+
+def _select(decl: dict[str, Any], method: str | None) -> list[tuple[str, dict[str, Any]]]:
+    chosen = [(task, m) for task, methods in decl["tasks"].items() for m in methods if method in (None, m["method"])]
+    if method is not None and not chosen:
+        known = ", ".join(m["method"] for ms in decl["tasks"].values() for m in ms)
+        raise ConfigError(f"--method {method!r}: not declared in methods.json (declared: {known})")
+    return chosen
+
+
+def update(board: Path, method: str | None = None, workers: int = 1, log: Callable[[str], None] = print) -> list[dict]:
+    """Re-run declared methods on all their folds and rewrite their rows (the only way rows change)."""
+    from mot_bench.metrics import METRICS_VERSION
+    from mot_bench.protocol_run import code_version, library_versions
+
+    _load_task_runners()
+    decl = load_methods(board)
+    benchmark = decl["benchmark"]
+    protocol = _protocol_of(benchmark)
+    written = []
+    for task, m in _select(decl, method):
+        runner = TASK_RUNNERS.get(task)
+        if runner is None:
+            raise ConfigError(f"task {task!r} has no runner installed")
+        log(f"updating {task}/{m['method']} ...")
+        result = runner(m, benchmark, m.get("folds", "all"), workers)
+        mean, std = _mean_std(result.folds)
+        row = {
+            "benchmark": benchmark,
+            "protocol": protocol,
+            "task": task,
+            "method": m["method"],
+            "declaration": m,
+            "config": result.config,
+            "metrics": mean,
+            "std": std,
+            "folds": result.folds,
+            "metrics_version": METRICS_VERSION,
+            "code_version": code_version(),
+            "libraries": library_versions(),
+            "date": _dt.date.today().isoformat(),
+        }
+        path = board_file(board, benchmark, protocol, task)
+        data = load_rows(path)
+        data["rows"] = [r for r in data["rows"] if r.get("method") != m["method"]] + [row]
+        data["rows"].sort(key=lambda r: r["method"])
+        data.update(format=BOARD_FORMAT, benchmark=benchmark, protocol=protocol, task=task)
+        write_json_atomic(path, data)
+        write_text_atomic(path.with_suffix(".md"), render_markdown(data))
+        written.append(row)
+    return written
+
+
+def _differs(old: Any, new: Any, tolerance: float) -> bool:
+    if isinstance(old, (int, float)) and isinstance(new, (int, float)):
+        if math.isnan(float(old)) and math.isnan(float(new)):
+            return False
+        return abs(float(old) - float(new)) > tolerance
+    return old != new
+
+
+def check(board: Path, method: str | None = None, workers: int = 1, log: Callable[[str], None] = print) -> list[str]:
+    """Re-run each declared method's check folds; return one line per metric that moved beyond tolerance."""
+    _load_task_runners()
+    decl = load_methods(board)
+    benchmark = decl["benchmark"]
+    protocol = _protocol_of(benchmark)
+    problems: list[str] = []
+    for task, m in _select(decl, method):
+        rows = {r["method"]: r for r in load_rows(board_file(board, benchmark, protocol, task))["rows"]}
+        name = m["method"]
+        row = rows.get(name)
+        if row is None:
+            problems.append(f"{task}/{name}: no committed row (run 'mot-bench leaderboard --update --method {name}')")
+            continue
+        if row.get("protocol") != protocol:
+            problems.append(f"{task}/{name}: row is from protocol {row.get('protocol')}, not {protocol}")
+            continue
+        folds = m.get("check_folds", [0])
+        tolerance = float(m.get("tolerance", 0.0))
+        log(f"checking {task}/{name} on folds {folds} (tolerance {tolerance:g}) ...")
+        for fold in folds:
+            result = TASK_RUNNERS[task](m, benchmark, fold, workers)
+            for fold_key, fresh in result.folds.items():
+                stored = row["folds"].get(fold_key)
+                if stored is None:
+                    problems.append(f"{task}/{name} fold {fold_key}: not in the committed row")
+                    continue
+                for key in sorted(set(stored) | set(fresh)):
+                    if _differs(stored.get(key), fresh.get(key), 0.0 if key in COUNT_KEYS else tolerance):
+                        problems.append(f"{task}/{name} fold {fold_key} {key}: committed {stored.get(key)!r}, "
+                                        f"now {fresh.get(key)!r} (tolerance {tolerance:g})")
+            for key, value in result.config.items():
+                if key in row["config"] and row["config"][key] != value and key != "folds":
+                    problems.append(f"{task}/{name} config {key}: committed {row['config'][key]!r}, now {value!r}")
+    return problems
+
+
+# --- rendering ----------------------------------------------------------------------------------------
+
+def _cell(key: str, mean: Any, std: Any) -> str:
+    if not isinstance(mean, (int, float)) or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    if key in COUNT_KEYS:
+        return f"{mean:.0f}"
+    s = f"{100 * mean:.1f}"
+    if isinstance(std, (int, float)) and std > 0:
+        s += f" ± {100 * std:.1f}"
+    return s
+
+
+def table_rows(data: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    keys = [k for k in TASK_KEYS[data["task"]] if any(k in r["metrics"] for r in data["rows"])]
+    head = ["method"] + keys
+    from mot_bench.protocol import DEFAULT_PROTOCOL
+
+    body = []
+    for r in sorted(data["rows"], key=lambda r: -float(r["metrics"].get(keys[0], float("-inf")) or 0) if keys else 0):
+        name = r["method"] + ("" if r.get("protocol") == DEFAULT_PROTOCOL else f" (protocol {r.get('protocol')}: not comparable)")
+        body.append([name] + [_cell(k, r["metrics"].get(k), r["std"].get(k)) for k in keys])
+    return head, body
+
+
+def render_markdown(data: dict[str, Any]) -> str:
+    head, body = table_rows(data)
+    folds = {len(r["folds"]) for r in data["rows"]}
+    lines = [
+        f"### {data['task']} — {data['benchmark']}, protocol {data['protocol']}",
+        "",
+        f"Mean ± std over {'/'.join(str(f) for f in sorted(folds))} folds; ratios in percent. "
+        "Generated by `mot-bench leaderboard --update`; do not edit.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---" for _ in head) + "|",
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in body]
+    return "\n".join(lines) + "\n"
+
+
+def render_terminal(data: dict[str, Any]) -> str:
+    head, body = table_rows(data)
+    widths = [max(len(x) for x in col) for col in zip(head, *body)] if body else [len(h) for h in head]
+    fmt = lambda row: "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths)))  # noqa: E731
+    out = [f"{data['task']} — {data['benchmark']} ({data['protocol']})", fmt(head), "-" * (sum(widths) + 2 * len(widths))]
+    out += [fmt(row) for row in body]
+    return "\n".join(out)
+
+
+def all_boards(board: Path) -> list[dict[str, Any]]:
+    decl = load_methods(board)
+    protocol = _protocol_of(decl["benchmark"])
+    out = []
+    for task in TASK_KEYS:
+        path = board_file(board, decl["benchmark"], protocol, task)
+        if path.is_file():
+            out.append(load_rows(path))
+    return out
+
+
+def json_rows(board: Path) -> list[dict[str, Any]]:
+    return [
+        {"benchmark": r["benchmark"], "task": r["task"], "method": r["method"], "metrics": r["metrics"],
+         "std": r["std"], "protocol": r["protocol"], "config": r["config"], "code_version": r["code_version"],
+         "date": r["date"], "libraries": r["libraries"], "metrics_version": r["metrics_version"]}
+        for data in all_boards(board) for r in data["rows"]
+    ]
+
+
+def update_readme(board: Path, readme: Path) -> bool:
+    """Replace the README's generated leaderboard section (between the markers), if it has one."""
+    if not readme.is_file():
+        return False
+    text = readme.read_text(encoding="utf-8")
+    if README_START not in text or README_END not in text:
+        return False
+    tables = "\n".join(render_markdown(d) for d in all_boards(board))
+    head, _, rest = text.partition(README_START)
+    _, _, tail = rest.partition(README_END)
+    write_text_atomic(readme, f"{head}{README_START}\n{tables}{README_END}{tail}")
+    return True
