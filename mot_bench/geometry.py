@@ -1,29 +1,57 @@
-"""Box geometry shared by metrics, environments and trackers: the project's one IoU implementation."""
+"""Box geometry shared by metrics, environments and trackers: the project's one IoU implementation.
+
+Boxes are ``x, y, w, h`` (top-left corner, size) in pixels, as everywhere in mot-bench. The arithmetic
+follows TrackEval's ``_calculate_box_ious`` (so HOTA agrees with TrackEval to 1e-12): boxes are turned into
+corners first, the intersection is clipped at zero, and a pair whose union (or either area) is not positive
+has IoU 0. Results lie in [0, 1].
+"""
 from __future__ import annotations
 
 import numpy as np
 
+_EPS = np.finfo(float).eps
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pairwise IoU of boxes ``a`` (N, 4) and ``b`` (M, 4), both ``x y w h``; returns (N, M) float64.
 
-    Boxes with zero area have IoU 0 with everything (no division by zero).
-    """
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
+def _corners(boxes: np.ndarray) -> np.ndarray:
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    return np.column_stack([b[:, 0], b[:, 1], b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]])
+
+
+def _intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    lo = np.maximum(a[:, None, :2], b[None, :, :2])
+    hi = np.minimum(a[:, None, 2:], b[None, :, 2:])
+    wh = np.maximum(hi - lo, 0.0)
+    return wh[..., 0] * wh[..., 1]
+
+
+def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
+    """IoU of every box in ``a`` (N, 4) with every box in ``b`` (M, 4) as an (N, M) float64 array."""
+    a, b = _corners(a_xywh), _corners(b_xywh)
     if a.shape[0] == 0 or b.shape[0] == 0:
         return np.zeros((a.shape[0], b.shape[0]), dtype=np.float64)
-    ax1, ay1 = a[:, 0:1], a[:, 1:2]
-    ax2, ay2 = ax1 + a[:, 2:3], ay1 + a[:, 3:4]
-    bx1, by1 = b[:, 0], b[:, 1]
-    bx2, by2 = bx1 + b[:, 2], by1 + b[:, 3]
-    iw = np.clip(np.minimum(ax2, bx2) - np.maximum(ax1, bx1), 0.0, None)
-    ih = np.clip(np.minimum(ay2, by2) - np.maximum(ay1, by1), 0.0, None)
-    inter = iw * ih
-    union = (a[:, 2:3] * a[:, 3:4]) + (b[:, 2] * b[:, 3]) - inter
+    inter = _intersection(a, b)
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union = area_a[:, None] + area_b[None, :] - inter
+    valid = (area_a[:, None] > _EPS) & (area_b[None, :] > _EPS) & (union > _EPS)
     out = np.zeros_like(inter)
-    np.divide(inter, union, out=out, where=union > 0)
-    return out
+    np.divide(inter, union, out=out, where=valid)
+    return np.clip(out, 0.0, 1.0)
+
+
+def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
+    """Fraction of each box of ``a`` covered by each box of ``b`` (intersection over area of ``a``), (N, M).
+
+    Used for ignore regions: a tracker box with ``ioa >= 0.5`` against a region lies half or more inside it.
+    """
+    a, b = _corners(a_xywh), _corners(b_xywh)
+    if a.shape[0] == 0 or b.shape[0] == 0:
+        return np.zeros((a.shape[0], b.shape[0]), dtype=np.float64)
+    inter = _intersection(a, b)
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    out = np.zeros_like(inter)
+    np.divide(inter, area_a[:, None], out=out, where=area_a[:, None] > _EPS)
+    return np.clip(out, 0.0, 1.0)
 
 
 def xywh_to_xyxy(boxes: np.ndarray) -> np.ndarray:

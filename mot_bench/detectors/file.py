@@ -15,13 +15,13 @@ class FileDetector(Detector):
 
     Parameters:
         path: folder holding ``<sequence>.txt`` det files (default "": use the detections the dataset ships).
-        min_score: drop detections scoring below this (default -inf: keep all, as the reference trackers expect
-            to apply their own thresholds).
+        min_score: drop detections scoring below this (default: keep all, as the reference trackers apply
+            their own thresholds).
     """
 
-    def __init__(self, path: str = "", min_score: float = float("-inf")) -> None:
+    def __init__(self, path: str = "", min_score: float | None = None) -> None:
         self.path = path
-        self.min_score = float(min_score)
+        self.min_score = None if min_score is None else float(min_score)
         self._dets: Detections | None = None
 
     def reset(self, sequence: Sequence, seed: int = 0) -> None:
@@ -45,6 +45,6 @@ class FileDetector(Detector):
     def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
         assert self._dets is not None, "reset() first"
         dets = self._dets.frame(frame_number)
-        if np.isfinite(self.min_score):
+        if self.min_score is not None:
             dets = dets[dets[:, 4] >= self.min_score]
         return dets

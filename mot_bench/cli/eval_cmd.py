@@ -1,0 +1,180 @@
+"""``mot-bench eval``: score tracker result files against ground truth with the fixed metrics.
+
+Two forms:
+- ``--gt FILE --results FILE``: one sequence. ``--json`` prints one object with the metric keys
+  (MOTA, MOTP, IDF1, ..., HOTA, DetA, AssA, GT, extras, ``metrics_version``).
+- ``--gt DIR --results DIR``: every GT sequence of DIR against ``RESULTS/<seq>.txt`` (matched by name), plus
+  a combined row (counts summed; see :func:`mot_bench.metrics.combine`). DIR is either a MOTChallenge split
+  (``DIR/<seq>/gt/gt.txt``) or a folder of annotation files (``DIR/<seq>.txt``; a DIR holding an
+  ``annotations/`` or ``annotation/`` folder, as VisDrone and P-DESTRE roots do, means that folder).
+  ``--json`` prints ``{"combined": {...}, "sequences": {"<seq>": {...}, ...}}``.
+
+Formats: ``mot`` (MOTChallenge gt.txt; results ``frame,id,x,y,w,h,...``), ``pdestre`` (P-DESTRE annotation
+files; results in the MOTChallenge result format that ``mot-bench run`` writes) and ``visdrone``
+(VisDrone-MOT annotations; VisDrone or MOTChallenge-style results, pedestrian / unspecified category rows).
+Bad input (missing file, malformed line, file vs folder mismatch, a sequence without a result file) is
+one line on stderr and exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+from mot_bench.data.sequence import GroundTruth, Tracks
+from mot_bench.errors import ConfigError, DatasetFormatError
+
+FORMATS = ("mot", "pdestre", "visdrone")
+_ANNOTATION_SUBFOLDERS = ("annotations", "annotation")
+# (heading, key, kind): kind "%" prints a ratio as a percentage, "d" a count.
+TABLE_COLUMNS = (
+    ("MOTA", "MOTA", "%"), ("MOTP", "MOTP", "%"), ("IDF1", "IDF1", "%"), ("IDP", "IDP", "%"), ("IDR", "IDR", "%"),
+    ("Prcn", "Precision", "%"), ("Rcll", "Recall", "%"), ("F1", "F1", "%"),
+    ("HOTA", "HOTA", "%"), ("DetA", "DetA", "%"), ("AssA", "AssA", "%"),
+    ("GT", "GT", "d"), ("MT", "MT", "d"), ("PT", "PT", "d"), ("ML", "ML", "d"),
+    ("FP", "FP", "d"), ("FN", "FN", "d"), ("IDSW", "IDSW", "d"), ("Frag", "Frag", "d"),
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "eval",
+        help="score result files against ground truth (MOTA, IDF1, HOTA, ...)",
+        description=(
+            "Score a tracker result file against a ground-truth file, or a folder of result files "
+            "(RESULTS/<seq>.txt) against a folder of GT sequences, with the fixed mot-bench metrics. "
+            "Ratios are printed as percentages; --json prints them as fractions (in [0, 1]; MOTA can be "
+            "negative) and counts as integers (folders: {\"combined\": ..., \"sequences\": {...}})."
+        ),
+    )
+    p.add_argument("--gt", required=True, metavar="FILE|DIR", help="ground-truth file, or folder of sequences")
+    p.add_argument("--results", required=True, metavar="FILE|DIR", help="result file, or folder of <seq>.txt")
+    p.add_argument("--format", choices=FORMATS, default="mot", help="annotation format (default: mot)")
+    p.add_argument("--benchmark", choices=("auto", "MOT15", "MOT16", "MOT17", "MOT20"), default="auto",
+                   help="MOTChallenge GT rules for --format mot (default: auto-detect MOT15 vs MOT16/17)")
+    p.add_argument("--wh-order", choices=("wh", "hw"), default="wh",
+                   help="P-DESTRE box size column order for --format pdestre (default: wh)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.set_defaults(func=main)
+
+
+# --- readers -----------------------------------------------------------------------------------------------
+
+Readers = tuple[Callable[[Path], GroundTruth], Callable[[Path], Tracks]]
+
+
+def readers(fmt: str, benchmark: str = "auto", wh_order: str = "wh") -> Readers:
+    """The (GT reader, result reader) pair of a format."""
+    from mot_bench.data.mot import read_mot_gt, read_mot_results
+
+    if fmt == "mot":
+        return (lambda p: read_mot_gt(p, benchmark)), read_mot_results
+    if fmt == "pdestre":
+        try:
+            from mot_bench.data.pdestre import read_pdestre_annotation
+        except ImportError as exc:
+            raise ConfigError(f"--format pdestre is not available: {exc}") from None
+
+        return (lambda p: read_pdestre_annotation(p, wh_order=wh_order)), read_mot_results
+    if fmt == "visdrone":
+        from mot_bench.data.visdrone import read_visdrone_annotation, read_visdrone_results
+
+        return read_visdrone_annotation, (lambda p: read_visdrone_results(p, categories={-1, 1}))
+    raise ConfigError(f"--format {fmt!r}: must be one of {', '.join(FORMATS)}")
+
+
+def gt_files(gt_dir: Path) -> dict[str, Path]:
+    """Sequence name -> GT file of a folder (MOTChallenge split, or a folder of ``<seq>.txt``)."""
+    split = {p.name: p / "gt" / "gt.txt" for p in sorted(gt_dir.iterdir()) if (p / "gt" / "gt.txt").is_file()}
+    if split:
+        return split
+    folder = gt_dir
+    for name in _ANNOTATION_SUBFOLDERS:
+        if not any(gt_dir.glob("*.txt")) and (gt_dir / name).is_dir():
+            folder = gt_dir / name
+            break
+    files = {p.stem: p for p in sorted(folder.glob("*.txt")) if p.is_file()}
+    if not files:
+        raise DatasetFormatError(
+            "no ground truth found (expected <seq>/gt/gt.txt folders or <seq>.txt files)", gt_dir
+        )
+    return files
+
+
+# --- evaluation --------------------------------------------------------------------------------------------
+
+def evaluate_files(gt_path: Path, results_path: Path, rd: Readers) -> dict[str, Any]:
+    from mot_bench.metrics import evaluate_sequence
+
+    return evaluate_sequence(rd[0](gt_path), rd[1](results_path))
+
+
+def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(per-sequence results, combined result) of every GT sequence of ``gt_dir``."""
+    from mot_bench.metrics import combine
+
+    per_seq: dict[str, Any] = {}
+    for name, gt_path in gt_files(gt_dir).items():
+        result_path = results_dir / f"{name}.txt"
+        if not result_path.is_file():
+            raise DatasetFormatError(f"no result file for sequence {name}", result_path)
+        per_seq[name] = evaluate_files(gt_path, result_path, rd)
+    return per_seq, combine(list(per_seq.values()))
+
+
+def sequence_name(gt_path: Path) -> str:
+    """Row name of a single GT file: ``<seq>`` for ``<seq>/gt/gt.txt`` or ``<seq>/gt.txt``, else the stem."""
+    if gt_path.name == "gt.txt":
+        folder = gt_path.parent.parent if gt_path.parent.name == "gt" else gt_path.parent
+        return folder.resolve().name or gt_path.stem
+    return gt_path.stem
+
+
+# --- output ------------------------------------------------------------------------------------------------
+
+def _cell(value: Any, kind: str) -> str:
+    return f"{100.0 * float(value):.1f}" if kind == "%" else str(int(value))
+
+
+def format_table(rows: dict[str, dict[str, Any]]) -> str:
+    """A fixed-width table: one row per name, ratios in percent (1 decimal), counts as integers."""
+    name_width = max([len("sequence")] + [len(n) for n in rows])
+    cells = {n: [_cell(r[key], kind) for _, key, kind in TABLE_COLUMNS] for n, r in rows.items()}
+    widths = [max([len(head)] + [len(c[i]) for c in cells.values()]) for i, (head, _, _) in enumerate(TABLE_COLUMNS)]
+    lines = ["  ".join(["sequence".ljust(name_width)] + [h.rjust(w) for (h, _, _), w in zip(TABLE_COLUMNS, widths)])]
+    for name, row in cells.items():
+        lines.append("  ".join([name.ljust(name_width)] + [c.rjust(w) for c, w in zip(row, widths)]))
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    from mot_bench.metrics import METRICS_VERSION
+    from mot_bench.metrics.summary import public
+
+    gt, results = Path(args.gt), Path(args.results)
+    for flag, path in (("--gt", gt), ("--results", results)):
+        if not path.exists():
+            raise DatasetFormatError(f"{flag}: file or folder does not exist", path)
+    if gt.is_dir() != results.is_dir():
+        kinds = {True: "a folder", False: "a file"}
+        raise ConfigError(
+            f"--gt is {kinds[gt.is_dir()]} but --results is {kinds[results.is_dir()]}: give two files or two folders"
+        )
+    rd = readers(args.format, args.benchmark, args.wh_order)
+    if not gt.is_dir():
+        result = evaluate_files(gt, results, rd)
+        if args.json:
+            print(json.dumps(public(result), allow_nan=False))
+        else:
+            print(format_table({sequence_name(gt): result}))
+            print(f"metrics version {METRICS_VERSION}")
+        return 0
+    per_seq, combined = evaluate_folders(gt, results, rd)
+    if args.json:
+        out = {"combined": public(combined), "sequences": {n: public(r) for n, r in per_seq.items()}}
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(format_table({**per_seq, "COMBINED": combined}))
+        print(f"metrics version {METRICS_VERSION}")
+    return 0

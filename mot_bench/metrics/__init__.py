@@ -1,0 +1,45 @@
+"""The fixed, versioned metrics of mot-bench (``METRICS_VERSION`` is recorded in every output).
+
+Modules, one job each:
+- :mod:`mot_bench.geometry` (outside this package, shared with trackers): ``iou_matrix`` / ``ioa_matrix``;
+- :mod:`~mot_bench.metrics.preprocess`: per-frame distractor / ignore-region / not-evaluated rules;
+- :mod:`~mot_bench.metrics.clear`: CLEAR MOT + identity counts through py-motmetrics' accumulator;
+- :mod:`~mot_bench.metrics.hota`: HOTA / DetA / AssA (TrackEval's algorithm);
+- :mod:`~mot_bench.metrics.summary`: the published key set derived from additive counts;
+- :mod:`~mot_bench.metrics.scorer`: ``SequenceScorer``, ``evaluate_sequence``, ``combine``;
+- :mod:`~mot_bench.metrics.ap`: detection AP@0.5, PASCAL VOC 2012 style.
+
+Names are imported lazily so that importing this package (e.g. for ``METRICS_VERSION``) does not pull in
+pandas and py-motmetrics.
+"""
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+METRICS_VERSION = "1"
+
+_EXPORTS = {
+    "FramePreprocessor": "preprocess",
+    "PreparedFrame": "preprocess",
+    "HotaCounts": "hota",
+    "hota_counts": "hota",
+    "METRIC_KEYS": "summary",
+    "RATIO_KEYS": "summary",
+    "COUNT_KEYS": "summary",
+    "summarize": "summary",
+    "SequenceScorer": "scorer",
+    "FrameCounts": "scorer",
+    "evaluate_sequence": "scorer",
+    "combine": "scorer",
+    "average_precision": "ap",
+}
+
+__all__ = ["METRICS_VERSION", *_EXPORTS]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mot_bench.metrics' has no attribute {name!r}")
+    return getattr(import_module(f"mot_bench.metrics.{module}"), name)

@@ -1,0 +1,162 @@
+"""HOTA, DetA and AssA (Luiten et al., IJCV 2021) exactly as TrackEval's ``metrics/hota.py`` computes them.
+
+TrackEval is not a dependency (its PyPI builds pull in opencv-python); this module re-implements its
+algorithm step for step, and ``tests/test_metrics_hota.py`` pins values that TrackEval 1.3.0 produced on the
+real sequences. The steps, for one sequence:
+
+1. For every frame, the soft "potential match" count of each (GT id, tracker id) pair is increased by
+   ``S / (rowsum(S) + colsum(S) - S)`` where ``S`` is the frame's IoU matrix (0 where that denominator <= eps).
+2. Global alignment ``A = potential / (n_gt_id + n_tr_id - potential)`` (n_* = detections of that id).
+3. Per frame, the Hungarian algorithm maximises ``A[gt, tr] * S``; for each alpha in 0.05, 0.10 .. 0.95 a
+   pair counts as a true positive when ``S >= alpha - eps``. Unmatched boxes are FN / FP.
+4. Per alpha: ``AssA = sum_pairs m * m / max(1, n_gt + n_tr - m) / max(1, TP)`` (m = TP count of the pair),
+   ``DetA = TP / max(1, TP + FN + FP)``, ``HOTA = sqrt(DetA * AssA)``; reported values are means over alpha.
+
+All quantities are kept as sums over frames and pairs (:class:`HotaCounts`) so that several sequences
+combine as TrackEval's ``combine_sequences`` does: TP/FN/FP summed, AssA/AssRe/AssPr weighted by TP.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+ALPHAS = np.arange(0.05, 0.99, 0.05)  # TrackEval's array_labels: 19 thresholds
+_EPS = np.finfo(float).eps
+
+
+def _zeros() -> np.ndarray:
+    return np.zeros(len(ALPHAS), dtype=np.float64)
+
+
+@dataclass
+class HotaCounts:
+    """Per-alpha sums from which HOTA and its sub-metrics are computed (additive over sequences)."""
+
+    tp: np.ndarray = field(default_factory=_zeros)
+    fn: np.ndarray = field(default_factory=_zeros)
+    fp: np.ndarray = field(default_factory=_zeros)
+    ass_a: np.ndarray = field(default_factory=_zeros)  # sum over pairs of m * AssA_pair (= AssA * TP)
+    ass_re: np.ndarray = field(default_factory=_zeros)
+    ass_pr: np.ndarray = field(default_factory=_zeros)
+    loc: np.ndarray = field(default_factory=_zeros)  # sum of IoU of the true positives (= LocA * TP)
+
+    _FIELDS = ("tp", "fn", "fp", "ass_a", "ass_re", "ass_pr", "loc")
+
+    def __add__(self, other: "HotaCounts") -> "HotaCounts":
+        return HotaCounts(*(getattr(self, f) + getattr(other, f) for f in self._FIELDS))
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """JSON-friendly form (lists of 19 numbers; tp/fn/fp are integral)."""
+        return {f: [float(v) for v in getattr(self, f)] for f in self._FIELDS}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "HotaCounts":
+        return cls(*(np.asarray(data[f], dtype=np.float64).reshape(len(ALPHAS)) for f in cls._FIELDS))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Per-alpha HOTA, DetA, AssA, DetRe, DetPr, AssRe, AssPr, LocA (TrackEval's final fields)."""
+        tp, fn, fp = self.tp, self.fn, self.fp
+        det_re = tp / np.maximum(1.0, tp + fn)
+        det_pr = tp / np.maximum(1.0, tp + fp)
+        det_a = tp / np.maximum(1.0, tp + fn + fp)
+        ass_a = self.ass_a / np.maximum(1.0, tp)
+        return {
+            "HOTA": np.sqrt(det_a * ass_a),
+            "DetA": det_a,
+            "AssA": ass_a,
+            "DetRe": det_re,
+            "DetPr": det_pr,
+            "AssRe": self.ass_re / np.maximum(1.0, tp),
+            "AssPr": self.ass_pr / np.maximum(1.0, tp),
+            "LocA": np.maximum(1e-10, self.loc) / np.maximum(1e-10, tp),
+        }
+
+    def summary(self) -> dict[str, float]:
+        """Means over alpha, as TrackEval reports them; plus HOTA(0) and LocA(0) at alpha = 0.05."""
+        arrays = self.arrays()
+        out = {name: float(np.mean(values)) for name, values in arrays.items()}
+        out["HOTA(0)"] = float(arrays["HOTA"][0])
+        out["LocA(0)"] = float(arrays["LocA"][0])
+        return out
+
+
+def _relabel(ids_per_frame: Sequence[np.ndarray]) -> tuple[list[np.ndarray], int]:
+    """Map arbitrary ids to 0..K-1 (TrackEval relabels ids to be contiguous the same way)."""
+    if not ids_per_frame:
+        return [], 0
+    uniq = np.unique(np.concatenate([np.asarray(i, dtype=np.int64) for i in ids_per_frame]))
+    return [np.searchsorted(uniq, np.asarray(i, dtype=np.int64)) for i in ids_per_frame], len(uniq)
+
+
+def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> HotaCounts:
+    """HOTA sums of one sequence from per-frame ``(gt_ids, tracker_ids, iou)`` after preprocessing."""
+    frames = list(frames)
+    res = HotaCounts()
+    gt_ids, n_gt = _relabel([f[0] for f in frames])
+    tr_ids, n_tr = _relabel([f[1] for f in frames])
+    sims = [np.asarray(f[2], dtype=np.float64).reshape(len(g), len(t)) for f, g, t in zip(frames, gt_ids, tr_ids)]
+    num_gt = sum(len(g) for g in gt_ids)
+    num_tr = sum(len(t) for t in tr_ids)
+    if num_tr == 0 or num_gt == 0:
+        # TrackEval's early exits: everything is a miss (or a false positive); LocA defaults to 1.
+        res.fn += num_gt
+        res.fp += num_tr
+        return res
+
+    # Pass 1: soft potential matches and detection counts per id.
+    potential = np.zeros((n_gt, n_tr))
+    gt_count = np.zeros((n_gt, 1))
+    tr_count = np.zeros((1, n_tr))
+    for g, t, s in zip(gt_ids, tr_ids, sims):
+        if len(g) and len(t):
+            denom = s.sum(0)[None, :] + s.sum(1)[:, None] - s
+            sim_iou = np.zeros_like(s)
+            mask = denom > _EPS
+            sim_iou[mask] = s[mask] / denom[mask]
+            potential[g[:, None], t[None, :]] += sim_iou
+        np.add.at(gt_count[:, 0], g, 1)
+        np.add.at(tr_count[0], t, 1)
+    alignment = potential / (gt_count + tr_count - potential)
+
+    # Pass 2: per-frame optimal matching; a pair passing alpha_k passes every smaller alpha too, so
+    # each match is recorded once with the number of alphas it passes.
+    thresholds = ALPHAS - _EPS
+    n_alpha = len(ALPHAS)
+    match_g: list[np.ndarray] = []
+    match_t: list[np.ndarray] = []
+    match_k: list[np.ndarray] = []
+    for g, t, s in zip(gt_ids, tr_ids, sims):
+        if len(g) == 0 or len(t) == 0:
+            res.fn += len(g)
+            res.fp += len(t)
+            continue
+        rows, cols = linear_sum_assignment(-(alignment[g[:, None], t[None, :]] * s))
+        matched_sim = s[rows, cols]
+        passes = matched_sim[None, :] >= thresholds[:, None]  # (alpha, match)
+        n_match = passes.sum(axis=1)
+        res.tp += n_match
+        res.fn += len(g) - n_match
+        res.fp += len(t) - n_match
+        res.loc += (passes * matched_sim[None, :]).sum(axis=1)
+        match_g.append(g[rows])
+        match_t.append(t[cols])
+        match_k.append(passes.sum(axis=0))
+
+    if not match_g:
+        return res
+    # Sparse per-pair counts: hist[p, k] = matches of pair p that passed exactly k thresholds;
+    # m[p, a] = matches of pair p counted at alpha a (those passing more than a thresholds).
+    g_all, t_all, k_all = np.concatenate(match_g), np.concatenate(match_t), np.concatenate(match_k)
+    keys, inverse = np.unique(g_all * n_tr + t_all, return_inverse=True)
+    hist = np.zeros((len(keys), n_alpha + 1))
+    np.add.at(hist, (inverse, k_all), 1)
+    m = np.cumsum(hist[:, ::-1], axis=1)[:, ::-1][:, 1:]  # (pairs, alpha)
+    pair_gt = gt_count[keys // n_tr, 0][:, None]
+    pair_tr = tr_count[0, keys % n_tr][:, None]
+    res.ass_a += np.sum(m * (m / np.maximum(1, pair_gt + pair_tr - m)), axis=0)
+    res.ass_re += np.sum(m * (m / np.maximum(1, pair_gt)), axis=0)
+    res.ass_pr += np.sum(m * (m / np.maximum(1, pair_tr)), axis=0)
+    return res

@@ -1,0 +1,88 @@
+"""Per-frame preprocessing shared by every tracking metric (CLEAR, identity, HOTA) and both scoring paths.
+
+The rules follow TrackEval's MOTChallenge preprocessing (``MotChallenge2DBox.get_preprocessed_seq_data``),
+generalised to the roles a :class:`~mot_bench.data.sequence.GroundTruth` row can have:
+
+1. Distractors: when the frame has a ``distractor`` GT row and tracker boxes, the tracker boxes are matched
+   to *all* GT rows of the frame (evaluated, distractor and ignored alike, as TrackEval matches against every
+   GT box regardless of class) by the Hungarian algorithm on IoU, pairs with IoU below ``0.5 - eps`` being
+   forbidden. Tracker boxes matched to a distractor row are removed.
+2. Ignore regions (VisDrone): remaining tracker boxes with half or more of their area inside one ignore
+   region of the frame (intersection over the box's area >= 0.5) are removed.
+3. GT rows that are not ``evaluated`` are dropped; what is left is scored.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from mot_bench.data.sequence import GroundTruth, group_rows_by_frame
+from mot_bench.geometry import ioa_matrix, iou_matrix
+
+DISTRACTOR_IOU = 0.5  # TrackEval: matching_scores < 0.5 - eps are zeroed before the assignment
+IGNORE_REGION_COVERAGE = 0.5  # VisDrone: dropped when half or more of the box lies in an ignored region
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True)
+class PreparedFrame:
+    """One frame after preprocessing: the evaluated GT, the kept tracker boxes and their IoU matrix."""
+
+    frame: int
+    gt_ids: np.ndarray  # (N,) int64, evaluated GT rows only
+    gt_boxes: np.ndarray  # (N, 4)
+    track_ids: np.ndarray  # (M,) int64, tracker boxes kept
+    track_boxes: np.ndarray  # (M, 4)
+    iou: np.ndarray  # (N, M)
+    removed: int  # tracker boxes removed by the distractor and ignore-region rules
+
+
+class FramePreprocessor:
+    """Applies the rules above to one sequence's GT, frame by frame (ignore regions indexed once)."""
+
+    def __init__(self, gt: GroundTruth) -> None:
+        self.gt = gt
+        regions = gt.ignore_regions
+        self._regions = regions
+        self._region_rows = group_rows_by_frame(regions[:, 0].astype(np.int64)) if len(regions) else {}
+
+    def regions(self, frame: int) -> np.ndarray:
+        """The (K, 4) ignore-region boxes of ``frame``."""
+        rows = self._region_rows.get(int(frame))
+        if rows is None:
+            return np.zeros((0, 4), dtype=np.float64)
+        return self._regions[rows, 1:5]
+
+    def __call__(self, frame: int, track_ids: np.ndarray, track_boxes: np.ndarray) -> PreparedFrame:
+        gt = self.gt
+        rows = gt.rows(frame)
+        ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        boxes = np.asarray(track_boxes, dtype=np.float64).reshape(-1, 4)
+        all_iou = iou_matrix(gt.boxes[rows], boxes)
+        keep = np.ones(len(ids), dtype=bool)
+
+        distractor = gt.distractor[rows]
+        if distractor.any() and len(ids):
+            scores = np.where(all_iou < DISTRACTOR_IOU - _EPS, 0.0, all_iou)
+            r, c = linear_sum_assignment(-scores)
+            matched = scores[r, c] > _EPS
+            r, c = r[matched], c[matched]
+            keep[c[distractor[r]]] = False
+
+        regions = self.regions(frame)
+        if len(regions) and keep.any():
+            covered = (ioa_matrix(boxes, regions) >= IGNORE_REGION_COVERAGE - _EPS).any(axis=1)
+            keep &= ~covered
+
+        evaluated = gt.evaluated[rows]
+        return PreparedFrame(
+            frame=int(frame),
+            gt_ids=gt.ids[rows][evaluated],
+            gt_boxes=gt.boxes[rows][evaluated],
+            track_ids=ids[keep],
+            track_boxes=boxes[keep],
+            iou=all_iou[evaluated][:, keep],
+            removed=int((~keep).sum()),
+        )

@@ -1,0 +1,166 @@
+"""Stateful tracking scorer (torchmetrics style) and the two functions built on it.
+
+:class:`SequenceScorer` is fed one frame at a time (the Gymnasium environment does this, and so does
+:func:`evaluate_sequence`): ``update`` preprocesses the frame (distractors, ignore regions, not-evaluated
+rows; :mod:`mot_bench.metrics.preprocess`), feeds py-motmetrics' accumulator and returns that frame's
+counts; ``compute`` gives the full metric set for everything fed so far (HOTA needs the whole sequence:
+its global alignment is computed from every frame, so the per-frame data is kept until then).
+
+The environment's reward ``-(FN_t + FP_t + IDSW_t) / gt_total`` sums over all frames to ``MOTA - 1``:
+the per-frame counts are the accumulator's own events, so their sums are the totals ``compute`` uses.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Union
+
+import numpy as np
+
+from mot_bench.data.sequence import GroundTruth, Tracks
+from mot_bench.errors import ActionError
+from mot_bench.metrics.clear import ClearAccumulator
+from mot_bench.metrics.hota import hota_counts
+from mot_bench.metrics.preprocess import FramePreprocessor
+from mot_bench.metrics.summary import add_counts, summarize
+
+
+@dataclass(frozen=True)
+class FrameCounts:
+    """What one frame contributed, after preprocessing (matches include ID switches)."""
+
+    frame: int
+    gt: int  # evaluated GT boxes in the frame
+    matches: int
+    fn: int
+    fp: int
+    idsw: int
+    removed: int  # tracker boxes dropped by the distractor / ignore-region rules (not scored)
+
+    @property
+    def errors(self) -> int:
+        """FN + FP + IDSW: the frame's share of MOTA's numerator."""
+        return self.fn + self.fp + self.idsw
+
+
+def _check_action(frame: int, ids: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ids_arr = np.asarray(ids)
+    boxes_arr = np.asarray(boxes, dtype=np.float64)
+    if ids_arr.ndim != 1:
+        raise ActionError(f"frame {frame}: track ids must be a 1-D array, got shape {ids_arr.shape}")
+    if boxes_arr.size == 0 and ids_arr.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 4))
+    if boxes_arr.ndim != 2 or boxes_arr.shape != (ids_arr.shape[0], 4):
+        raise ActionError(f"frame {frame}: expected boxes of shape ({ids_arr.shape[0]}, 4), got {boxes_arr.shape}")
+    if not np.all(np.isfinite(boxes_arr)):
+        raise ActionError(f"frame {frame}: boxes contain NaN or infinity")
+    if ids_arr.dtype.kind == "f":
+        if not np.all(np.isfinite(ids_arr)) or np.any(ids_arr != np.round(ids_arr)):
+            raise ActionError(f"frame {frame}: track ids must be integers")
+    elif ids_arr.dtype.kind not in "iu":
+        raise ActionError(f"frame {frame}: track ids must be integers, got dtype {ids_arr.dtype}")
+    ids_int = ids_arr.astype(np.int64)
+    if len(np.unique(ids_int)) != len(ids_int):
+        raise ActionError(f"frame {frame}: duplicate track id in one frame")
+    return ids_int, boxes_arr
+
+
+class SequenceScorer:
+    """Scores one sequence incrementally against its GT.
+
+    Frames must be fed in strictly increasing order; a frame whose tracker output is empty must still be
+    fed (its GT boxes count as FN). Frames may be skipped only when they hold no evaluated GT box.
+    Tracker boxes are put in id order before matching, so the order of rows never changes a result.
+    ``gt_total`` is the number of evaluated GT boxes of the whole sequence (MOTA's denominator once every
+    frame is fed).
+    """
+
+    def __init__(self, gt: GroundTruth) -> None:
+        self.gt = gt
+        self._prep = FramePreprocessor(gt)
+        self._gt_frames = np.array(
+            sorted({int(f) for f in gt.frames[gt.evaluated]}), dtype=np.int64
+        )
+        self.gt_total = int(gt.evaluated.sum())  # evaluated GT boxes of the whole sequence (MOTA's denominator)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything fed (start of a new episode)."""
+        self._clear = ClearAccumulator()
+        self._hota_frames: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._last_frame: int | None = None
+        self._gt_fed = 0
+
+    @property
+    def last_frame(self) -> int | None:
+        return self._last_frame
+
+    def update(self, frame: int, track_ids: np.ndarray, track_boxes: np.ndarray) -> FrameCounts:
+        """Score the tracker's output ``track_ids`` (M,) and ``track_boxes`` (M, 4) xywh for ``frame``."""
+        frame = int(frame)
+        if frame < 1:
+            raise ValueError(f"frame numbers start at 1, got {frame}")
+        if self._last_frame is not None and frame <= self._last_frame:
+            raise ValueError(f"frames must be fed in increasing order: {frame} after {self._last_frame}")
+        low = 0 if self._last_frame is None else self._last_frame
+        skipped = self._gt_frames[(self._gt_frames > low) & (self._gt_frames < frame)]
+        if len(skipped):
+            raise ValueError(f"frame {int(skipped[0])} has GT and was not fed before frame {frame}")
+        ids, boxes = _check_action(frame, track_ids, track_boxes)
+        order = np.argsort(ids, kind="stable")  # canonical order: results never depend on row order
+        ids, boxes = ids[order], boxes[order]
+        prepared = self._prep(frame, ids, boxes)
+        events = self._clear.update(frame, prepared.gt_ids, prepared.track_ids, prepared.iou)
+        self._hota_frames.append((prepared.gt_ids, prepared.track_ids, prepared.iou))
+        self._last_frame = frame
+        self._gt_fed += len(prepared.gt_ids)
+        return FrameCounts(
+            frame=frame, gt=len(prepared.gt_ids), matches=events["matches"], fn=events["fn"],
+            fp=events["fp"], idsw=events["idsw"], removed=prepared.removed,
+        )
+
+    def counts(self) -> dict[str, Any]:
+        """Additive raw counts of everything fed so far (input of :func:`combine`)."""
+        counts = self._clear.counts()
+        counts["hota"] = hota_counts(self._hota_frames).to_dict()
+        return counts
+
+    def compute(self) -> dict[str, Any]:
+        """The full metric set (see :mod:`mot_bench.metrics.summary`) for everything fed so far."""
+        return summarize(self.counts())
+
+
+def frames_to_score(gt: GroundTruth, tracks: Tracks) -> np.ndarray:
+    """Every frame that has a GT row or a tracker row, ascending."""
+    return np.union1d(np.unique(gt.frames), np.unique(tracks.frames)).astype(np.int64)
+
+
+def evaluate_sequence(gt: GroundTruth, tracks: Tracks) -> dict[str, Any]:
+    """Score a whole result against its GT: feeds every frame of GT ∪ tracks in order."""
+    scorer = SequenceScorer(gt)
+    for frame in frames_to_score(gt, tracks):
+        rows = tracks.rows(int(frame))
+        scorer.update(int(frame), tracks.ids[rows], tracks.boxes[rows])
+    return scorer.compute()
+
+
+Scored = Union[SequenceScorer, Mapping[str, Any]]
+
+
+def combine(results: Iterable[Scored] | Mapping[str, Scored]) -> dict[str, Any]:
+    """One combined row over several sequences: their counts summed, then the metrics re-derived.
+
+    Takes scorers or result dicts from :func:`evaluate_sequence` / :meth:`SequenceScorer.compute`
+    (a mapping name -> either is accepted too). CLEAR/identity counts are summed, as py-motmetrics'
+    OVERALL row does; HOTA sums its per-alpha TP/FN/FP and TP-weighted association sums, as TrackEval's
+    ``combine_sequences`` does.
+    """
+    items = results.values() if isinstance(results, Mapping) and "counts" not in results else results
+    all_counts = []
+    for item in items:
+        if isinstance(item, SequenceScorer):
+            all_counts.append(item.counts())
+        elif isinstance(item, Mapping) and "counts" in item:
+            all_counts.append(item["counts"])
+        else:
+            raise TypeError("combine() takes SequenceScorer objects or result dicts holding 'counts'")
+    return summarize(add_counts(all_counts))

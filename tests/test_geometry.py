@@ -1,0 +1,58 @@
+"""The project's one IoU function against a scalar reference, and intersection over area."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from mot_bench.geometry import ioa_matrix, iou_matrix
+
+
+def _scalar_iou(a, b) -> float:
+    ax2, ay2, bx2, by2 = a[0] + a[2], a[1] + a[3], b[0] + b[2], b[1] + b[3]
+    iw = max(0.0, min(ax2, bx2) - max(a[0], b[0]))
+    ih = max(0.0, min(ay2, by2) - max(a[1], b[1]))
+    inter = iw * ih
+    union = a[2] * a[3] + b[2] * b[3] - inter
+    return inter / union if union > 0 else 0.0
+
+
+_coord = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
+_size = st.floats(1e-3, 1e4, allow_nan=False, allow_infinity=False)
+_box = st.tuples(_coord, _coord, _size, _size)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(_box, max_size=6), st.lists(_box, max_size=6))
+def test_iou_matrix_matches_scalar_reference(a, b) -> None:
+    a_arr, b_arr = np.array(a, dtype=float).reshape(-1, 4), np.array(b, dtype=float).reshape(-1, 4)
+    m = iou_matrix(a_arr, b_arr)
+    assert m.shape == (len(a), len(b)) and m.dtype == np.float64
+    for i in range(len(a)):
+        for j in range(len(b)):
+            assert m[i, j] == pytest.approx(_scalar_iou(a[i], b[j]), rel=1e-6, abs=1e-9)
+    assert np.all((m >= 0) & (m <= 1))
+    np.testing.assert_allclose(iou_matrix(b_arr, a_arr), m.T, rtol=1e-12, atol=1e-15)
+
+
+@settings(max_examples=100, deadline=None)
+@given(arrays(np.float64, (5, 4), elements=st.floats(1, 100)))
+def test_iou_of_a_box_with_itself_is_one(boxes) -> None:
+    np.testing.assert_allclose(np.diag(iou_matrix(boxes, boxes)), 1.0, rtol=1e-12)
+
+
+def test_known_values_and_degenerate_boxes() -> None:
+    a = np.array([[0, 0, 10, 10]], dtype=float)
+    b = np.array([[5, 0, 10, 10], [10, 0, 5, 5], [0, 0, 10, 6.2], [0, 0, 0, 10]], dtype=float)
+    np.testing.assert_allclose(iou_matrix(a, b), [[50 / 150, 0.0, 0.62, 0.0]], atol=1e-15)
+    assert iou_matrix(np.zeros((0, 4)), b).shape == (0, 4)
+    assert iou_matrix(a, np.zeros((0, 4))).shape == (1, 0)
+
+
+def test_ioa_is_fraction_of_first_box_covered() -> None:
+    box = np.array([[0, 0, 10, 10]], dtype=float)
+    regions = np.array([[5, 0, 100, 100], [0, 0, 4, 10], [-50, -50, 200, 200]], dtype=float)
+    np.testing.assert_allclose(ioa_matrix(box, regions), [[0.5, 0.4, 1.0]])
+    assert ioa_matrix(np.array([[0, 0, 0, 5.0]]), regions).tolist() == [[0.0, 0.0, 0.0]]

@@ -1,0 +1,83 @@
+"""The leaderboard: --update writes rows, --check re-runs and catches any change, --json, bad files."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from mot_bench.cli import main
+
+
+def make_board(tmp_path: Path, params: list[str] | None = None) -> Path:
+    board = tmp_path / "board"
+    board.mkdir(exist_ok=True)
+    methods = {
+        "benchmark": "synthetic:tiny",
+        "tasks": {
+            "tracking": [
+                {"method": "IOU", "tracker": "iou", "params": params or [], "detector": "oracle",
+                 "folds": "all", "check_folds": [0], "tolerance": 0.0},
+                {"method": "SORT", "tracker": "sort", "detector": "oracle", "folds": "all", "check_folds": [1]},
+            ]
+        },
+    }
+    (board / "methods.json").write_text(json.dumps(methods))
+    return board
+
+
+def test_update_then_check_passes_and_json_lists_rows(tmp_path, capsys):
+    board = make_board(tmp_path)
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) == 0
+    data = json.loads((board / "synthetic-tiny" / "pdestre-v1" / "tracking.json").read_text())
+    assert [r["method"] for r in data["rows"]] == ["IOU", "SORT"]
+    row = data["rows"][0]
+    assert len(row["folds"]) == 10 and set(row["std"]) >= {"MOTA"} and row["config"]["tracker"] == "iou"
+    assert row["libraries"]["numpy"] and row["code_version"] and row["date"]
+    md = (board / "synthetic-tiny" / "pdestre-v1" / "tracking.md").read_text()
+    assert "| IOU |" in md and "MOTA" in md
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
+    assert "check passed" in capsys.readouterr().out
+    assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {(r["task"], r["method"]) for r in rows} == {("tracking", "IOU"), ("tracking", "SORT")}
+    assert all(r["benchmark"] == "synthetic:tiny" and "MOTA" in r["metrics"] for r in rows)
+    assert main(["leaderboard", "--leaderboard", str(board)]) == 0
+    assert "IOU" in capsys.readouterr().out
+
+
+def test_changed_parameter_fails_the_check_with_a_diff(tmp_path, capsys):
+    board = make_board(tmp_path)
+    assert main(["leaderboard", "--update", "--leaderboard", str(board), "--method", "IOU"]) == 0
+    make_board(tmp_path, params=["sigma_iou=0.3"])  # a deliberate change of a tracker parameter
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board), "--method", "IOU"]) == 1
+    out = capsys.readouterr().out
+    assert "check FAILED" in out and "tracking/IOU fold 0" in out
+    assert "config tracker_params" in out
+
+
+def test_check_without_row_and_unknown_method(tmp_path, capsys):
+    board = make_board(tmp_path)
+    assert main(["leaderboard", "--check", "--leaderboard", str(board), "--method", "SORT"]) == 1
+    assert "no committed row" in capsys.readouterr().out
+    assert main(["leaderboard", "--check", "--leaderboard", str(board), "--method", "XYZ"]) == 2
+    assert "not declared" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content, message", [("{not json", "not valid JSON"), ('{"rows": 3}', "no 'rows'"),
+                                              ('{"format": 99, "rows": []}', "format 99")])
+def test_corrupt_board_file_is_a_one_line_error(tmp_path, capsys, content, message):
+    board = make_board(tmp_path)
+    path = board / "synthetic-tiny" / "pdestre-v1" / "tracking.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(content)
+    assert main(["leaderboard", "--leaderboard", str(board)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_methods_file(tmp_path, capsys):
+    assert main(["leaderboard", "--leaderboard", str(tmp_path)]) == 2
+    assert "method list not found" in capsys.readouterr().err
