@@ -1,0 +1,58 @@
+"""Gated linear assignment on scipy's ``linear_sum_assignment``, in the two forms the references use.
+
+- :func:`assign_max_matches`: V-IOU's ``associate`` (lapsolver ``solve_dense`` with pairs above the gate set
+  to NaN, i.e. not allowed): the largest number of allowed pairs, and among those the least total cost.
+  Implemented by giving forbidden pairs a cost larger than any allowed assignment could save and
+  dropping them afterwards.
+- :func:`assign_with_cost_limit`: ByteTrack's ``linear_assignment`` (``lap.lapjv(cost, extend_cost=True,
+  cost_limit=thresh)``): leaving a row or a column unmatched costs ``thresh / 2``, so a pair is worth
+  taking only when its cost is below ``thresh``; the total of ``cost - thresh`` over the pairs taken is
+  minimised. Implemented as ``linear_sum_assignment(min(cost - thresh, 0))``, keeping pairs below
+  ``thresh``.
+
+Both return ``(matches (K, 2) row col sorted by row, unmatched rows, unmatched cols)`` as int arrays, unmatched
+indices ascending (the order the references iterate them in).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+_NO_MATCH = np.zeros((0, 2), dtype=np.int64)
+
+
+def _result(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    matches = np.column_stack([rows, cols]).astype(np.int64) if len(rows) else _NO_MATCH
+    free_rows = np.setdiff1d(np.arange(n_rows), rows).astype(np.int64)
+    free_cols = np.setdiff1d(np.arange(n_cols), cols).astype(np.int64)
+    return matches, free_rows, free_cols
+
+
+def assign_max_matches(cost: np.ndarray, max_cost: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Most pairs with ``cost <= max_cost``, then least total cost among them (V-IOU's association)."""
+    cost = np.asarray(cost, dtype=np.float64)
+    n, m = cost.shape
+    if n == 0 or m == 0:
+        return _result(n, m, np.zeros(0, int), np.zeros(0, int))
+    allowed = cost <= max_cost
+    if not allowed.any():
+        return _result(n, m, np.zeros(0, int), np.zeros(0, int))
+    # One forbidden pair must cost more than any allowed assignment's total: allowed costs lie in
+    # [lo, hi], an assignment has at most min(n, m) pairs.
+    lo, hi = cost[allowed].min(), cost[allowed].max()
+    big = (hi - min(lo, 0.0) + 1.0) * (min(n, m) + 1)
+    rows, cols = linear_sum_assignment(np.where(allowed, cost, big))
+    ok = allowed[rows, cols]
+    return _result(n, m, rows[ok], cols[ok])
+
+
+def assign_with_cost_limit(cost: np.ndarray, thresh: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs below ``thresh`` minimising the total of ``cost - thresh`` (``lapjv`` with ``cost_limit``)."""
+    cost = np.asarray(cost, dtype=np.float64)
+    n, m = cost.shape
+    if n == 0 or m == 0:
+        return _result(n, m, np.zeros(0, int), np.zeros(0, int))
+    gain = np.minimum(cost - thresh, 0.0)
+    rows, cols = linear_sum_assignment(gain)
+    ok = cost[rows, cols] < thresh
+    return _result(n, m, rows[ok], cols[ok])

@@ -1,0 +1,136 @@
+"""One linear Kalman filter for the bundled trackers, batched over tracks, and the two box models on it.
+
+SORT (Bewley et al. 2016) and ByteTrack (Zhang et al. 2022) both track boxes with a constant-velocity
+Kalman filter; they differ only in the state parametrisation and the noise matrices, which the two model
+classes below build exactly as their references do:
+
+- :class:`SortBoxModel`: state ``(cx, cy, s, r, vcx, vcy, vs)`` with ``s`` the area and ``r`` the aspect
+  ratio w/h (constant), the noise of ``KalmanBoxTracker`` in abewley/sort's ``sort.py`` on top of filterpy's
+  identity defaults;
+- :class:`ByteTrackBoxModel`: state ``(cx, cy, a, h, vcx, vcy, va, vh)`` with ``a = w / h``, the noise of
+  ByteTrack's ``kalman_filter.py`` (from deep_sort): standard deviations proportional to the box height
+  with weights 1/20 (position) and 1/160 (velocity).
+
+The update uses the Joseph form ``P = (I - KH) P (I - KH)^T + K R K^T`` (filterpy's, which SORT uses);
+ByteTrack's ``P - K S K^T`` is the same matrix in exact arithmetic.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def predict(mean: np.ndarray, cov: np.ndarray, F: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Prediction for ``(N, d)`` means and ``(N, d, d)`` covariances; ``Q`` is ``(d, d)`` or ``(N, d, d)``."""
+    return mean @ F.T, F @ cov @ F.T + Q
+
+
+def update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Correction with measurements ``z`` ``(N, m)``; ``R`` is ``(m, m)`` or ``(N, m, m)``."""
+    PHt = cov @ H.T  # (N, d, m)
+    S = H @ PHt + R  # (N, m, m)
+    K = np.linalg.solve(S, PHt.transpose(0, 2, 1)).transpose(0, 2, 1)  # P H^T S^-1 (S symmetric)
+    innovation = z - mean @ H.T
+    mean = mean + np.einsum("nij,nj->ni", K, innovation)
+    I_KH = np.eye(cov.shape[-1]) - K @ H
+    cov = I_KH @ cov @ I_KH.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1)
+    return mean, cov
+
+
+class SortBoxModel:
+    """SORT's filter: constant velocity on centre and area, constant aspect ratio (``sort.py``)."""
+
+    dim_x, dim_z = 7, 4
+
+    def __init__(self) -> None:
+        F = np.eye(7)
+        F[0, 4] = F[1, 5] = F[2, 6] = 1.0
+        self.F = F
+        self.H = np.eye(4, 7)
+        self.R = np.diag([1.0, 1.0, 10.0, 10.0])  # filterpy R = I, then R[2:, 2:] *= 10
+        self.P0 = np.diag([10.0, 10.0, 10.0, 10.0, 1e4, 1e4, 1e4])  # P = I; P[4:, 4:] *= 1000; P *= 10
+        self.Q = np.diag([1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 1e-4])  # Q = I; Q[-1, -1] *= 0.01; Q[4:, 4:] *= 0.01
+
+    @staticmethod
+    def to_z(xywh: np.ndarray) -> np.ndarray:
+        """``(N, 4) x y w h`` -> ``(N, 4) cx cy s r`` (``convert_bbox_to_z``)."""
+        x, y, w, h = np.asarray(xywh, dtype=np.float64).reshape(-1, 4).T
+        return np.column_stack([x + w / 2.0, y + h / 2.0, w * h, w / h])
+
+    @staticmethod
+    def to_xywh(state: np.ndarray) -> np.ndarray:
+        """``(N, >=4)`` states -> ``(N, 4) x y w h`` (``convert_x_to_bbox``); non-positive areas give NaN."""
+        state = np.asarray(state, dtype=np.float64).reshape(-1, state.shape[-1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = np.sqrt(state[:, 2] * state[:, 3])
+            h = state[:, 2] / w
+        return np.column_stack([state[:, 0] - w / 2.0, state[:, 1] - h / 2.0, w, h])
+
+    def initiate(self, xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = self.to_z(xywh)
+        mean = np.zeros((z.shape[0], 7))
+        mean[:, :4] = z
+        return mean, np.broadcast_to(self.P0, (z.shape[0], 7, 7)).copy()
+
+    def predict(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mean = mean.copy()
+        mean[mean[:, 6] + mean[:, 2] <= 0, 6] = 0.0  # the reference stops a shrinking area at zero
+        return predict(mean, cov, self.F, self.Q)
+
+    def update(self, mean: np.ndarray, cov: np.ndarray, xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return update(mean, cov, self.to_z(xywh), self.H, self.R)
+
+
+class ByteTrackBoxModel:
+    """ByteTrack's filter: constant velocity on (cx, cy, a, h), height-proportional noise (``kalman_filter.py``)."""
+
+    dim_x, dim_z = 8, 4
+    std_weight_position = 1.0 / 20
+    std_weight_velocity = 1.0 / 160
+
+    def __init__(self) -> None:
+        F = np.eye(8)
+        for i in range(4):
+            F[i, 4 + i] = 1.0
+        self.F = F
+        self.H = np.eye(4, 8)
+
+    @staticmethod
+    def to_z(xywh: np.ndarray) -> np.ndarray:
+        """``(N, 4) x y w h`` -> ``(N, 4) cx cy a h`` (``tlwh_to_xyah``)."""
+        x, y, w, h = np.asarray(xywh, dtype=np.float64).reshape(-1, 4).T
+        return np.column_stack([x + w / 2.0, y + h / 2.0, w / h, h])
+
+    @staticmethod
+    def to_xywh(state: np.ndarray) -> np.ndarray:
+        """``(N, >=4)`` states -> ``(N, 4) x y w h`` (``STrack.tlwh``)."""
+        state = np.asarray(state, dtype=np.float64).reshape(-1, state.shape[-1])
+        w = state[:, 2] * state[:, 3]
+        h = state[:, 3]
+        return np.column_stack([state[:, 0] - w / 2.0, state[:, 1] - h / 2.0, w, h])
+
+    def _diag(self, std: np.ndarray) -> np.ndarray:
+        out = np.zeros((std.shape[0], std.shape[1], std.shape[1]))
+        idx = np.arange(std.shape[1])
+        out[:, idx, idx] = np.square(std)
+        return out
+
+    def initiate(self, xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = self.to_z(xywh)
+        h = z[:, 3]
+        mean = np.zeros((z.shape[0], 8))
+        mean[:, :4] = z
+        p, v, ones = self.std_weight_position * h, self.std_weight_velocity * h, np.ones_like(h)
+        std = np.column_stack([2 * p, 2 * p, 1e-2 * ones, 2 * p, 10 * v, 10 * v, 1e-5 * ones, 10 * v])
+        return mean, self._diag(std)
+
+    def predict(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        h = mean[:, 3]
+        p, v, ones = self.std_weight_position * h, self.std_weight_velocity * h, np.ones_like(h)
+        Q = self._diag(np.column_stack([p, p, 1e-2 * ones, p, v, v, 1e-5 * ones, v]))
+        return predict(mean, cov, self.F, Q)
+
+    def update(self, mean: np.ndarray, cov: np.ndarray, xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        h = mean[:, 3]  # measurement noise scales with the predicted height (``project``)
+        p, ones = self.std_weight_position * h, np.ones_like(h)
+        R = self._diag(np.column_stack([p, p, 1e-1 * ones, p]))
+        return update(mean, cov, self.to_z(xywh), self.H, R)

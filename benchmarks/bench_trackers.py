@@ -1,0 +1,135 @@
+"""Speed of the bundled trackers, and IOU against the plain-Python reference re-implementation.
+
+Run with ``python -m pytest benchmarks/bench_trackers.py`` (pytest-benchmark), or ``python
+benchmarks/bench_trackers.py`` for a plain table. Detections: PETS09-S2L1's ``det.txt`` from shared/data
+when present, else seeded synthetic walks; plus a dense synthetic scene (40 people) where the per-frame
+IoU matrix pays off. V-IOU runs on the first frames of the sequence's video (decoded beforehand), or on a
+synthetic video. Times cover ``reset`` + every ``update`` + ``finish``; output identity with the reference
+is asserted, never a time.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path.insert(0, str(TESTS))
+
+from baselines.bytetrack import ByteTrackTracker  # noqa: E402
+from baselines.iou import IOUTracker  # noqa: E402
+from baselines.sort import SORTTracker  # noqa: E402
+from baselines.viou import VIOUTracker  # noqa: E402
+from test_tracker_iou import (ours_signature, reference_detections, reference_exact_boxes,  # noqa: E402
+                              reference_signature, reference_track_iou)
+from tracker_harness import MOT15, load_mot_sequence, video_frames  # noqa: E402
+
+VIOU_FRAMES = 100
+
+
+def synthetic_walks(n_people: int = 8, n_frames: int = 800, seed: int = 0) -> list[np.ndarray]:
+    """Seeded random walks with misses and jitter, shuffled per frame (stands in for det.txt)."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform([0, 0], [1800, 1000], (n_people, 2))
+    vel = rng.normal(0, 3, (n_people, 2))
+    size = rng.uniform([30, 70], [60, 150], (n_people, 2))
+    out = []
+    for _ in range(n_frames):
+        pos += vel
+        keep = rng.random(n_people) > 0.1
+        boxes = np.column_stack([pos + rng.normal(0, 1.5, pos.shape), size, rng.uniform(0.3, 1.0, n_people)])[keep]
+        out.append(boxes[rng.permutation(len(boxes))])
+    return out
+
+
+def base_detections() -> tuple[str, list[np.ndarray]]:
+    if (MOT15 / "PETS09-S2L1" / "det" / "det.txt").is_file():
+        return "PETS09-S2L1", load_mot_sequence("PETS09-S2L1")[1]
+    return "synthetic-8", synthetic_walks()
+
+
+def viou_input() -> tuple[str, list[np.ndarray], list[np.ndarray]]:
+    video = MOT15 / "PETS09-S2L1" / "vtest.avi"
+    if video.is_file():
+        dets = load_mot_sequence("PETS09-S2L1")[1][:VIOU_FRAMES]
+        return "PETS09-S2L1", dets, list(video_frames(video, VIOU_FRAMES))
+    from test_tracker_viou import detections_from, scene
+
+    frames, truth = scene(VIOU_FRAMES, velocity=(2.0, 0.5))
+    return "synthetic-video", detections_from(truth, [k % 7 != 3 for k in range(VIOU_FRAMES)]), frames
+
+
+def drive(tracker, dets: list[np.ndarray], frames: list[np.ndarray] | None = None) -> None:
+    tracker.reset(None)
+    for k, d in enumerate(dets):
+        tracker.update(d, None if frames is None else frames[k])
+    tracker.finish()
+
+
+def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def iou_versus_reference(dets: list[np.ndarray], repeat: int = 5) -> dict[str, float]:
+    """Seconds of ours and of the reference on the same detections (identical output asserted)."""
+    params = dict(sigma_l=0.0, sigma_h=0.5, sigma_iou=0.5, t_min=2)
+    dets = reference_exact_boxes(dets)
+    ref_input = reference_detections(dets)
+    assert ours_signature(dets, **params) == reference_signature(reference_track_iou(ref_input, **params))
+    ours, ref = [], []
+    for _ in range(repeat):  # interleaved, so that load from other processes hits both alike
+        ours.append(best_of(lambda: drive(IOUTracker(**params), dets), 1))
+        ref.append(best_of(lambda: reference_track_iou(ref_input, **params), 1))
+    return {"frames": len(dets), "ours_s": min(ours), "reference_s": min(ref), "speedup": min(ref) / min(ours)}
+
+
+TRACKERS = {"iou": IOUTracker, "sort": SORTTracker, "bytetrack": ByteTrackTracker}
+
+
+@pytest.mark.parametrize("name", list(TRACKERS))
+def test_fps(benchmark, name: str) -> None:
+    source, dets = base_detections()
+    benchmark.extra_info.update(source=source, frames=len(dets))
+    benchmark.pedantic(drive, args=(TRACKERS[name](), dets), rounds=5, iterations=1)
+
+
+def test_fps_viou(benchmark) -> None:
+    source, dets, frames = viou_input()
+    benchmark.extra_info.update(source=source, frames=len(dets))
+    benchmark.pedantic(drive, args=(VIOUTracker(), dets, frames), rounds=2, iterations=1)
+
+
+@pytest.mark.parametrize("scene", ["base", "dense40"])
+def test_iou_versus_reference(benchmark, scene: str) -> None:
+    dets = base_detections()[1] if scene == "base" else synthetic_walks(40, 300)
+    result = iou_versus_reference(dets, repeat=3)
+    benchmark.extra_info.update(result)
+    benchmark.pedantic(drive, args=(IOUTracker(), dets), rounds=3, iterations=1)
+
+
+def main() -> None:
+    source, dets = base_detections()
+    print(f"detections: {source}, {len(dets)} frames, {sum(len(d) for d in dets)} boxes")
+    for name, cls in TRACKERS.items():
+        seconds = best_of(lambda: drive(cls(), dets))
+        print(f"  {name:10s} {len(dets) / seconds:10.0f} fps")
+    vsource, vdets, vframes = viou_input()
+    seconds = best_of(lambda: drive(VIOUTracker(), vdets, vframes), 2)
+    print(f"  {'viou':10s} {len(vdets) / seconds:10.1f} fps  ({vsource}, first {len(vdets)} frames, decoded beforehand)")
+    for label, scene in ((source, dets), ("synthetic 40 people", synthetic_walks(40, 300))):
+        r = iou_versus_reference(scene)
+        print(f"IOU vs reference on {label}: ours {r['ours_s'] * 1e3:.1f} ms, reference {r['reference_s'] * 1e3:.1f} ms "
+              f"over {r['frames']} frames: {r['speedup']:.2f}x (identical output)")
+
+
+if __name__ == "__main__":
+    main()
