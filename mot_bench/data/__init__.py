@@ -1,0 +1,1 @@
+"""Dataset loaders, writers, splits and the embedded synthetic benchmark."""
