@@ -17,7 +17,6 @@ import math
 import platform
 import subprocess
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,8 @@ from mot_bench.data.sequence import Dataset, Tracks
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, cells, has_protocol, parse_folds
-from mot_bench.runner import CellResult, RunSpec, is_fold_aware, run_cell
+from mot_bench.executors import run_cells
+from mot_bench.runner import CellResult, RunSpec, is_fold_aware
 
 RATIO_KEYS = ("MOTA", "MOTP", "IDF1", "IDP", "IDR", "Precision", "Recall", "F1", "HOTA", "DetA", "AssA")
 COUNT_KEYS = ("IDSW", "FP", "FN", "MT", "PT", "ML", "Frag")
@@ -48,6 +48,8 @@ class RunRequest:
     seed: int = 0
     frame_budget: float | None = None
     workers: int = 1
+    executor: str = "local"
+    address: str | None = None
     output: str | None = None
     skip_bad: bool = False
     protocol: str = DEFAULT_PROTOCOL
@@ -116,23 +118,6 @@ def result_path(output: Path, cell: Cell) -> Path:
 def cell_path(output: Path, cell: Cell) -> Path:
     stem = cell.sequence if cell.fold is None else f"fold{cell.fold}__{cell.sequence}"
     return output / "cells" / f"{stem}.json"
-
-
-# --- worker processes ---------------------------------------------------------------------------------
-
-_worker_dataset: Dataset | None = None
-
-
-def _worker_init(spec: str, skip_bad: bool) -> None:
-    global _worker_dataset
-    from mot_bench.data.specs import load_dataset
-
-    _worker_dataset = load_dataset(spec, skip_bad=skip_bad)
-
-
-def _worker_run(cell: Cell, spec: RunSpec) -> CellResult:
-    assert _worker_dataset is not None
-    return run_cell(_worker_dataset, cell, spec)
 
 
 # --- metrics aggregation ------------------------------------------------------------------------------
@@ -256,18 +241,11 @@ def execute_run(request: RunRequest, progress: bool = True) -> RunOutcome:
         results[res.cell.key] = res
 
     try:
-        if request.workers > 1 and len(pending) > 1:
-            with ProcessPoolExecutor(max_workers=request.workers, initializer=_worker_init,
-                                     initargs=(request.dataset, request.skip_bad)) as pool:
-                futures = [(cell, pool.submit(_worker_run, cell, spec)) for cell in pending]
-                for cell, fut in futures:
-                    res = fut.result()
-                    finish(res)
-                    bar.update(dataset[cell.sequence].info.length)
-        else:
-            for cell in pending:
-                bar.set_postfix_str(cell.key)
-                finish(run_cell(dataset, cell, spec, on_frame=lambda: bar.update(1)))
+        for res in run_cells(dataset, request.dataset, request.skip_bad, pending, spec, request.executor,
+                             request.workers, request.address, on_frame=lambda: bar.update(1)):
+            if request.executor != "local" or request.workers > 1:
+                bar.update(dataset[res.cell.sequence].info.length)
+            finish(res)
     finally:
         bar.close()
     for cell, source in copies:

@@ -32,7 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the detector noise (default 0)")
     p.add_argument("--frame-budget", type=float, default=None, metavar="SECONDS",
                    help="fail a sequence whose tracker spends longer than this on one frame (default: no limit)")
-    p.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="parallel worker processes (default 1); with --executor ray, the CPUs of a local Ray")
+    p.add_argument("--executor", default="local", choices=["local", "ray"],
+                   help="where cells run: local processes (default) or a Ray cluster (pip install 'mot-bench[ray]')")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (e.g. ray://head:10001 or auto); default: start a local Ray")
     p.add_argument("--output", "-o", default=None, metavar="DIR", help="output folder (default: runs/<tracker>)")
     p.add_argument("--skip-bad", action="store_true", help="skip unreadable videos instead of stopping")
     p.add_argument("--json", action="store_true", help="print the combined metrics as one JSON object")
@@ -55,6 +60,8 @@ def main(args: argparse.Namespace) -> int:
         seed=args.seed,
         frame_budget=args.frame_budget,
         workers=args.workers,
+        executor=args.executor,
+        address=args.address,
         output=args.output,
         skip_bad=args.skip_bad,
     )

@@ -1,0 +1,38 @@
+"""Executors: a local process pool and a real local Ray instance give the sequential run's numbers."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from mot_bench.cli import main
+
+
+def _run(capsys, tmp_path, name, *extra):
+    rc = main(["run", "--tracker", "sort", "--dataset", "synthetic:tiny", "--split", "all",
+               "--output", str(tmp_path / name), "--json", *extra])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    return json.loads(out.out), {p.name: p.read_bytes() for p in (tmp_path / name).rglob("*.txt")}
+
+
+def test_ray_executor_matches_sequential(tmp_path, capsys):
+    pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
+    sequential, files = _run(capsys, tmp_path, "seq")
+    on_ray, ray_files = _run(capsys, tmp_path, "ray", "--executor", "ray", "--workers", "2")
+    assert on_ray == sequential
+    assert ray_files == files and len(files) == 4
+
+
+def test_process_pool_matches_sequential(tmp_path, capsys):
+    sequential, files = _run(capsys, tmp_path, "seq")
+    pooled, pool_files = _run(capsys, tmp_path, "pool", "--workers", "2")
+    assert pooled == sequential and pool_files == files
+
+
+def test_unreachable_ray_cluster_is_a_clear_error(tmp_path, capsys):
+    pytest.importorskip("ray")
+    rc = main(["run", "--tracker", "sort", "--dataset", "synthetic:tiny", "--executor", "ray",
+               "--address", "127.0.0.1:1", "--output", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "cannot start or reach Ray" in err
