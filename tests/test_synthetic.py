@@ -280,7 +280,7 @@ def test_scene_files_hold_every_key(tiny) -> None:
 
 def test_statistics_of_tiny(tiny) -> None:
     st = dataset_statistics(tiny)
-    assert st["sequences"] == 4 and st["rows"] == sum(len(s.gt) for s in tiny)
+    assert st["sequences"] == 6 and st["rows"] == sum(len(s.gt) for s in tiny)
     assert 0 <= st["visibility_below_0.5"] <= 1 and st["camera_motion_px_per_frame"] > 0
     assert st["identities_on_several_days"] > 0
     json.dumps(st)

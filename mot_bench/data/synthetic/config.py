@@ -32,7 +32,7 @@ VARIANTS: dict[str, VariantConfig] = {
         width=640, height=360, locations=4, texture_px_per_m=48.0, ood_identities=60, ood_patches_per_camera=5,
     ),
     "tiny": VariantConfig(
-        name="tiny", days=2, videos_per_day=2, identities=12, frames=(60, 60), people=(6, 10),
+        name="tiny", days=3, videos_per_day=2, identities=12, frames=(60, 60), people=(6, 10),
         width=320, height=180, locations=2, texture_px_per_m=24.0, ood_identities=8, ood_patches_per_camera=3,
     ),
 }

@@ -25,9 +25,17 @@ def default_cache_dir() -> Path:
 
 
 def variant_dir(variant: str, seed: int, cache_dir: str | Path | None = None) -> Path:
-    """Where ``variant`` built from ``seed`` by this generator version lives."""
+    """Where ``variant`` built from ``seed`` by this generator version and variant configuration lives.
+
+    The folder name carries a hash of the variant's configuration, so editing a variant rebuilds it even
+    when nobody remembers to bump GENERATOR_VERSION.
+    """
+    import dataclasses
+    import hashlib
+
     base = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
-    return base / "synthetic" / f"{variant}-seed{seed}-v{C.GENERATOR_VERSION}"
+    config_hash = hashlib.sha1(repr(dataclasses.asdict(_config(variant))).encode()).hexdigest()[:8]
+    return base / "synthetic" / f"{variant}-seed{seed}-v{C.GENERATOR_VERSION}-{config_hash}"
 
 
 def ensure_built(variant: str = "default", cache_dir: str | Path | None = None, seed: int | None = None) -> Path:
