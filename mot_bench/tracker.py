@@ -31,7 +31,8 @@ class TrackUpdate:
 
     tracks: (M, 5) ``track_id x y w h`` for the current frame.
     revisions: (K, 7) ``frame track_id x y w h keep`` for frames up to the current one. ``keep=1`` sets
-        (adds or replaces) that track's box in that frame; ``keep=0`` deletes it (the box is ignored).
+        (adds or replaces) that track's box in that frame; ``keep=0`` deletes it (the box is ignored). Rows are
+        applied in order: a later row for the same (frame, track_id) wins.
     identity: optional (M,) gallery identity per track box (-1 = unknown / new person).
     id_score: optional (M,) in-distribution score per track box (higher = more likely a known person).
     """

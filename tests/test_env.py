@@ -201,3 +201,19 @@ def test_registered_ids_make_envs():
     import mot_bench  # noqa: F401  - importing registers the envs
 
     assert "mot_bench/Tracking-v0" in gym.registry and "mot_bench/TrackingNoFrames-v0" in gym.registry
+
+
+def test_revisions_apply_in_order(walk):
+    env = TrackingEnv(walk, sequences=["walk"])
+    env.reset(seed=0)
+    env.step(gt_action(env, 1))
+    a = gt_action(env, 2)
+    box = np.array([[50.0, 50.0, 10.0, 10.0]] * 2)
+    a["revisions"] = {"frame": np.array([1, 1]), "id": np.array([7, 7]), "box": box, "keep": np.array([1, 0])}
+    env.step(a)
+    assert 7 not in env.result().ids.tolist()  # set, then deleted: the later row wins
+    a = gt_action(env, 3)
+    a["revisions"] = {"frame": np.array([1, 1]), "id": np.array([7, 7]), "box": box, "keep": np.array([0, 1])}
+    env.step(a)
+    res = env.result()
+    assert res.frames[res.ids == 7].tolist() == [1]

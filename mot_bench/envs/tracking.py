@@ -15,7 +15,8 @@ Sequence metadata (size, fps, length) is in ``info["sequence_info"]`` from ``res
 Action (``spaces.Dict``):
     ``tracks``      stacked Sequence of {``id``: int64 >= 1, ``box``: float64 ``x y w h``}: this frame's boxes;
     ``revisions``   stacked Sequence of {``frame``, ``id``, ``box``, ``keep``}: changes to frames up to the current
-                    one (keep 1 sets a box, keep 0 deletes it). Trackers whose output is only final later (IOU's
+                    one (keep 1 sets a box, keep 0 deletes it), applied in order, so a later row for the same
+                    (frame, id) wins. Trackers whose output is only final later (IOU's
                     end-of-track length test, V-IOU's backward gap filling) use it; most leave it empty.
 
 Reward (``reward_mode="frame"``, the default): ``-(FN_t + FP_t + IDSW_t) / G`` per frame, G the number of
@@ -317,9 +318,6 @@ class TrackingEnv(gym.Env):
                 r_boxes = np.asarray(revisions["box"], dtype=np.float64).reshape(n, 4)
                 kept = r_keep == 1
                 self._check_boxes(r_boxes[kept], "revisions", int(kept.sum()))
-                pairs = r_frames * (MAX_TRACK_ID + 1) + r_ids
-                if len(np.unique(pairs)) != n:
-                    raise ActionError("revisions: a (frame, id) pair appears twice")
                 rev = np.column_stack([r_frames, r_ids, r_boxes, r_keep]).astype(np.float64)
         return ids, boxes, rev
 
