@@ -25,12 +25,21 @@ def draw_frame(
     tracks: Mapping[int, np.ndarray],
     gt_boxes: np.ndarray | None = None,
     caption: str = "",
+    trails: Mapping[int, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """A copy of ``image`` (RGB) with GT boxes (thin white), tracker boxes and ids (per-id colours)."""
+    """A copy of ``image`` (RGB) with GT boxes (thin white), tracker boxes and ids (per-id colours).
+
+    ``trails`` maps a track id to its recent (K, 2) image points (e.g. box centres or feet), oldest first,
+    drawn as a line in the track's colour under the boxes, so a viewer sees where each track has been.
+    """
     canvas = np.ascontiguousarray(image.copy())
     if gt_boxes is not None:
         for x, y, w, h in np.asarray(gt_boxes).reshape(-1, 4):
             cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), (255, 255, 255), 1)
+    for tid, points in (trails or {}).items():
+        pts = np.round(np.asarray(points, dtype=np.float64).reshape(-1, 2)).astype(np.int32)
+        if len(pts) >= 2:
+            cv2.polylines(canvas, [pts.reshape(-1, 1, 2)], False, track_colour(int(tid)), 1, cv2.LINE_AA)
     for tid, (x, y, w, h) in tracks.items():
         colour = track_colour(int(tid))
         cv2.rectangle(canvas, (int(x), int(y)), (int(x + w), int(y + h)), colour, 2)

@@ -1,0 +1,411 @@
+"""Assembling a report from run folders: sections, figures and the overlay GIF, then HTML or Markdown on disk."""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from mot_bench import __version__
+from mot_bench.errors import ConfigError, MotBenchError
+from mot_bench.io import write_bytes_atomic, write_text_atomic
+from mot_bench.protocol_run import COUNT_KEYS
+from mot_bench.report import plots
+from mot_bench.report.document import Alert, Block, Details, Heading, Image, Table, Text
+from mot_bench.report.gif import DEFAULT_FRAMES, MAX_BYTES, TRAIL_FRAMES, OverlayGif, Panel, render_overlay_gif
+from mot_bench.report.runs import Run, comparability_warnings, load_runs
+
+FORMATS = ("html", "md")
+TABLE_KEYS = ("MOTA", "IDF1", "HOTA", "DetA", "AssA", "MOTP", "F1", "Precision", "Recall",
+              "IDSW", "FP", "FN", "MT", "ML", "Frag")
+FOLD_KEYS = ("MOTA", "IDF1", "HOTA", "MOTP", "F1", "IDSW", "FP", "FN")
+LOWER_IS_BETTER = {"IDSW", "FP", "FN", "ML", "Frag", "FPR95"}
+REID_KEYS = ("mAP", "Rank-1", "Rank-20", "MeanDirection")
+OOD_KEYS = ("AUC-PR", "AUROC", "AUPR-OUT", "FPR95")
+MAX_PANELS = 6  # methods side by side in the overlay GIF (more would shrink each below readability)
+
+
+@dataclass
+class Report:
+    """What :func:`build_report` wrote: the report file, every file, the warnings shown, the pictures."""
+
+    path: Path
+    files: list[Path]
+    warnings: list[str]
+    figures: dict[str, bytes] = field(default_factory=dict)  # file name -> PNG bytes
+    gif: OverlayGif | None = None
+
+
+# --- formatting ---------------------------------------------------------------------------------------
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def fmt_value(key: str, mean: Any, std: Any = None, folds: int = 1) -> str:
+    """Ratios in percent (one decimal), counts as integers for one fold; ``± std`` over several folds."""
+    if not _number(mean):
+        return "-"
+    count = key in COUNT_KEYS
+    scale = 1.0 if count else 100.0
+    if folds <= 1 or not _number(std):
+        return f"{int(round(mean))}" if count else f"{scale * mean:.1f}"
+    return f"{scale * mean:.1f} ± {scale * std:.1f}"
+
+
+def _best_cells(values: list[list[Any]], keys: Sequence[str], offset: int) -> set[tuple[int, int]]:
+    """(row, column) of the best mean in each column, when two or more rows compete."""
+    bold = set()
+    for c, key in enumerate(keys):
+        column = [(r, v) for r, v in enumerate(row[c] for row in values) if _number(v)]
+        if len(column) < 2 or len({v for _, v in column}) == 1:
+            continue
+        best = (min if key in LOWER_IS_BETTER else max)(v for _, v in column)
+        bold |= {(r, c + offset) for r, v in column if v == best}
+    return bold
+
+
+def _fold_stats(folds: dict[str, dict[str, Any]], key: str) -> tuple[float | None, float | None, int]:
+    values = [float(f[key]) for f in folds.values() if _number(f.get(key))]
+    if not values:
+        return None, None, 0
+    return float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0, len(values)
+
+
+def _params(params: Any) -> str:
+    if not isinstance(params, dict) or not params:
+        return "defaults" if params == {} else "-"
+    return ", ".join(f"{k}={v}" for k, v in sorted(params.items()))
+
+
+def _folds_text(folds: Any) -> str:
+    if not folds:
+        return "-"
+    if isinstance(folds, list) and len(folds) > 3 and folds == list(range(folds[0], folds[0] + len(folds))):
+        return f"{folds[0]}-{folds[-1]} ({len(folds)})"
+    return ", ".join(str(f) for f in folds) if isinstance(folds, list) else str(folds)
+
+
+def _common(runs: Sequence[Run], key: str) -> str:
+    values = list(dict.fromkeys(str(r.settings.get(key)) for r in runs if r.settings.get(key) is not None))
+    return values[0] if len(values) == 1 else ("differs" if values else "-")
+
+
+# --- sections -----------------------------------------------------------------------------------------
+
+def _header(runs: Sequence[Run], warnings: list[str]) -> list[Block]:
+    tracking = [r for r in runs if r.metrics is not None] or list(runs)
+    folds = list(dict.fromkeys(_folds_text(r.settings.get("folds")) for r in tracking))
+    summary = (f"Dataset {_common(tracking, 'dataset')} · protocol {_common(tracking, 'protocol')} · "
+               f"split {_common(tracking, 'split')} · folds {folds[0] if len(folds) == 1 else 'differ'} · "
+               f"metrics version {_common(tracking, 'metrics_version')}")
+    when = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    blocks: list[Block] = [Text(summary),
+                           Text(f"{len(runs)} run folder(s); report made {when} by mot-bench {__version__}.",
+                                note=True)]
+    blocks += [Alert(w) for w in warnings]
+    rows = []
+    for r in runs:
+        s = r.settings
+        detector = s.get("detector")
+        rows.append([r.label, str(s.get("tracker") or "-"), _params(s.get("tracker_params")),
+                     f"{detector} ({_params(s.get('detector_params'))})" if detector else "-",
+                     str(s.get("dataset") or "-"), _folds_text(s.get("folds")), str(s.get("seed", "-")),
+                     str(r.config.get("code_version") or "-"), str(r.path)])
+    blocks += [Heading("Runs"), Table(["method", "tracker", "tracker parameters", "detector", "dataset", "folds",
+                                       "seed", "code version", "folder"], rows)]
+    libraries = []
+    for r in runs:
+        libs = r.config.get("libraries")
+        if isinstance(libs, dict) and libs:
+            libraries.append([r.label, ", ".join(f"{k} {v}" for k, v in sorted(libs.items()))])
+    if libraries:
+        blocks.append(Details("Libraries", [Table(["method", "versions"], libraries)]))
+    return blocks
+
+
+def _summaries(runs: Sequence[Run]) -> list[plots.MethodSummary]:
+    return [plots.MethodSummary(r.label, r.metrics.get("combined") or {}, r.metrics.get("combined_std") or {},
+                                {k: r.fold_values(k) for k in plots.BAR_KEYS}, r.fold_count) for r in runs]
+
+
+def _tracking(runs: Sequence[Run], figures: dict[str, bytes]) -> list[Block]:
+    runs = [r for r in runs if r.metrics is not None]
+    if not runs:
+        return []
+    blocks: list[Block] = [Heading("Tracking")]
+    scored = [r for r in runs if r.metrics.get("combined")]
+    if not scored:
+        if any(r.failed for r in runs):
+            return blocks + [Text("No sequence of any run was scored (see the failed cells below).")]
+        return blocks + [Text("Nothing to score: the dataset has no ground truth. The overlay shows the tracks.")]
+    means = [[(r.metrics["combined"]).get(k) for k in TABLE_KEYS] for r in scored]
+    rows = [[r.label, str(r.fold_count)] + [fmt_value(k, r.metrics["combined"].get(k),
+                                                      (r.metrics.get("combined_std") or {}).get(k), r.fold_count)
+                                            for k in TABLE_KEYS] for r in scored]
+    several = max(r.fold_count for r in scored) > 1
+    caption = ("Ratios in percent. " + ("Mean ± std over folds of each fold's combined metrics; counts are means "
+                                        "per fold. " if several else "Combined over the fold's sequences. ")
+               + ("Best value per column in bold." if len(scored) > 1 else ""))
+    blocks.append(Table(["method", "folds", *TABLE_KEYS], rows, _best_cells(means, TABLE_KEYS, 2), caption))
+    unscored = [r.label for r in runs if not r.metrics.get("combined")]
+    if unscored:
+        blocks.append(Text(f"Not in the table (no sequence scored): {', '.join(unscored)}.", note=True))
+    folds = {json.dumps(r.settings.get("folds")) for r in scored}
+    only = scored[0].settings.get("folds") if len(folds) == 1 else None
+    note = f"fold {only[0]}, {scored[0].settings.get('split', 'test')} split" \
+        if isinstance(only, list) and len(only) == 1 else ""
+    figures["metrics.png"] = plots.metric_bars(_summaries(scored), note=note)
+    blocks.append(Image("metrics.png", figures["metrics.png"], "combined metrics per method",
+                        "Higher is better for all of them. " + ("Error bars: std over folds." if several else "")))
+    cells = [r.sequences for r in runs]
+    if any(cells):
+        figures["sequences.png"] = plots.sequence_dots([r.label for r in runs], cells)
+        blocks.append(Heading("Per sequence", 3))
+        blocks.append(Image("sequences.png", figures["sequences.png"], "MOTA and IDF1 per sequence and method",
+                            "One row per played sequence (fold/sequence), one marker per method."))
+    return blocks
+
+
+def _per_fold_details(runs: Sequence[Run]) -> list[Block]:
+    runs = [r for r in runs if r.metrics is not None and r.metrics.get("folds")]
+    blocks: list[Block] = []
+    if any(len(r.metrics["folds"]) > 1 for r in runs):
+        rows = [[r.label, f"fold {fold}"] + [fmt_value(k, m.get(k)) for k in FOLD_KEYS]
+                for r in runs for fold, m in r.metrics["folds"].items()]
+        blocks.append(Details("Combined metrics of each fold", [Table(["method", "fold", *FOLD_KEYS], rows)]))
+    keys: list[str] = []
+    for r in runs:
+        keys.extend(k for k in r.sequences if k not in keys)
+    if keys:
+        shown = (*plots.SEQUENCE_KEYS, "IDSW")
+        header = ["sequence"] + [f"{r.label} {m}" for r in runs for m in shown]
+        rows = [[key] + [fmt_value(m, r.sequences.get(key, {}).get(m)) for r in runs for m in shown] for key in keys]
+        blocks.append(Details("Metrics of each sequence", [Table(header, rows)]))
+    return blocks
+
+
+def _failed(runs: Sequence[Run]) -> list[Block]:
+    runs = [r for r in runs if r.metrics is not None]
+    if not runs:
+        return []
+    rows = [[r.label, key, str(reason)] for r in runs for key, reason in r.failed.items()]
+    if not rows:
+        return [Heading("Failed cells"), Text("None: every sequence of every run was played to the end.")]
+    return [Heading("Failed cells"),
+            Text("These cells are left out of every number above.", note=True),
+            Table(["method", "cell", "reason"], rows)]
+
+
+def _result_table(runs: Sequence[Run], source: Callable[[Run], dict[str, Any] | None],
+                  keys: Sequence[str], extra: Callable[[Run], list[str]] | None = None,
+                  extra_header: Sequence[str] = ()) -> Table:
+    present = [k for k in keys if any(_fold_stats(source(r)["folds"], k)[2] for r in runs)]
+    rows, means = [], []
+    for r in runs:
+        folds = source(r)["folds"]
+        stats = [_fold_stats(folds, k) for k in present]
+        means.append([m for m, _, _ in stats])
+        rows.append([r.label, str(len(folds)), *(extra(r) if extra else []),
+                     *[fmt_value(k, m, s, n) for k, (m, s, n) in zip(present, stats)]])
+    offset = 2 + len(extra_header)
+    several = any(len(source(r)["folds"]) > 1 for r in runs)
+    return Table(["method", "folds", *extra_header, *present], rows, _best_cells(means, present, offset),
+                 "Percent" + ("; mean ± std over folds." if several else "."))
+
+
+def _reid(runs: Sequence[Run], figures: dict[str, bytes]) -> list[Block]:
+    runs = [r for r in runs if r.reid is not None]
+    if not runs:
+        return []
+    blocks: list[Block] = [Heading("Re-identification"), _result_table(runs, lambda r: r.reid, REID_KEYS)]
+    with_cmc = [r for r in runs if any("cmc" in f for f in r.reid["folds"].values())]
+    if with_cmc:
+        figures["reid_cmc.png"] = plots.cmc_curves(
+            [r.label for r in with_cmc], [[f["cmc"] for f in r.reid["folds"].values() if "cmc" in f] for r in with_cmc])
+        blocks.append(Image("reid_cmc.png", figures["reid_cmc.png"], "CMC curves",
+                            "Share of queries whose first true match is within the first k gallery entries."))
+    return blocks
+
+
+def _ood(runs: Sequence[Run], figures: dict[str, bytes]) -> list[Block]:
+    runs = [r for r in runs if r.ood is not None]
+    if not runs:
+        return []
+    has_setting = any(r.ood.get("setting") for r in runs)
+    table = _result_table(runs, lambda r: r.ood, OOD_KEYS,
+                          (lambda r: [str(r.ood.get("setting") or "-")]) if has_setting else None,
+                          ("setting",) if has_setting else ())
+    blocks: list[Block] = [Heading("OOD detection"), table,
+                           Text("In-distribution identities are the positive class.", note=True)]
+    curves = [r for r in runs if any("precision" in f for f in r.ood["folds"].values())]
+    matrices = [r for r in runs if any("confusion" in f for f in r.ood["folds"].values())]
+    shares = {round(float(np.sum(_confusion(r)[1]) / max(np.sum(_confusion(r)), 1)), 6) for r in matrices}
+    if curves:
+        figures["ood_pr.png"] = plots.pr_curves(
+            [r.label for r in curves],
+            [[plots.PRFold(f["recall"], f["precision"], f.get("AUC-PR")) for f in r.ood["folds"].values()
+              if "precision" in f] for r in curves],
+            chance=shares.pop() if len(shares) == 1 else None)
+        blocks.append(Image("ood_pr.png", figures["ood_pr.png"], "OOD precision / recall curves",
+                            "One line per fold; the legend gives the mean AUC-PR."))
+    if matrices:
+        notes = []
+        for r in matrices:
+            folds = [f for f in r.ood["folds"].values() if "confusion" in f]
+            thresholds = [f["threshold"] for f in folds if _number(f.get("threshold"))]
+            note = f"summed over {len(folds)} folds" if len(folds) > 1 else \
+                (f"threshold {thresholds[0]:.4g}" if thresholds else "")
+            notes.append(note)
+        figures["ood_confusion.png"] = plots.confusion_matrices([r.label for r in matrices],
+                                                                [_confusion(r) for r in matrices], notes)
+        blocks.append(Image("ood_confusion.png", figures["ood_confusion.png"], "ID/OOD confusion matrices",
+                            "Rows: true class; columns: decision at the run's threshold (score ≥ threshold: ID)."))
+    return blocks
+
+
+def _confusion(run: Run) -> np.ndarray:
+    return np.sum([np.asarray(f["confusion"], dtype=float) for f in run.ood["folds"].values() if "confusion" in f],
+                  axis=0)
+
+
+# --- the overlay GIF ----------------------------------------------------------------------------------
+
+def _cell_for(run: Run, wanted: str) -> str | None:
+    """The run's cell showing ``wanted`` (``fold<K>/<seq>`` or ``<seq>``): exact, else the sequence in any fold."""
+    played = run.played
+    if wanted in played:
+        return wanted
+    name = wanted.split("/")[-1]
+    return next((k for k in played if k.split("/")[-1] == name), None)
+
+
+def _overlay(runs: Sequence[Run], sequence: str | None, frames: int, start: int, max_bytes: int,
+             warnings: list[str]) -> tuple[list[Block], OverlayGif | None]:
+    from mot_bench.data.mot import read_mot_results
+    from mot_bench.data.specs import load_dataset
+
+    tracking = [r for r in runs if r.metrics is not None]
+    if sequence is None:
+        firsts = [k for r in tracking for k in r.played]
+        if not firsts:
+            warnings.append("no result file to draw an overlay GIF from")
+            return [], None
+        wanted = firsts[0]
+    else:
+        wanted = sequence
+        if not any(_cell_for(r, wanted) for r in tracking):
+            played = list(dict.fromkeys(k for r in tracking for k in r.played))
+            shown = ", ".join(played[:6]) + (", ..." if len(played) > 6 else "")
+            raise ConfigError(f"--gif-sequence {sequence!r}: no run played it (played: {shown or 'none'})")
+    datasets: dict[str, Any] = {}
+    panels = []
+    for r in tracking:
+        key = _cell_for(r, wanted)
+        if key is None:
+            why = "its cell failed" if any(k.split("/")[-1] == wanted.split("/")[-1] for k in r.failed) \
+                else "no result file"
+            warnings.append(f"{r.label}: {why} for {wanted}; left out of the overlay GIF")
+            continue
+        spec = r.dataset or "synthetic"
+        try:
+            if spec not in datasets:
+                datasets[spec] = load_dataset(spec)
+            seq = datasets[spec][key.split("/")[-1]]
+        except (MotBenchError, KeyError) as exc:
+            if sequence is not None:
+                raise ConfigError(f"--gif-sequence {sequence!r}: cannot load its frames: {exc}") from None
+            warnings.append(f"{r.label}: cannot load {key} from dataset {spec!r} ({exc}); no overlay GIF")
+            continue
+        if not seq.has_frames:
+            warnings.append(f"{r.label}: dataset {spec!r} has no frames for {key}; no overlay GIF")
+            continue
+        panels.append((key, Panel(r.label, seq, read_mot_results(r.result_file(key)))))
+    if not panels:
+        return [], None
+    if len(panels) > MAX_PANELS:
+        warnings.append(f"the overlay GIF shows the first {MAX_PANELS} of {len(panels)} methods")
+        panels = panels[:MAX_PANELS]
+    keys = list(dict.fromkeys(k for k, _ in panels))
+    notes = [f"sequence {keys[0]}" if len(keys) == 1 else "sequences differ per method", "",
+             "thin white box: ground truth" if any(p.seq.gt is not None for _, p in panels) else "no ground truth",
+             "coloured box, number: track, id",
+             f"line: the track's last {TRAIL_FRAMES} frames", ""]
+    for key, panel in panels:
+        m = next(r for r in tracking if r.label == panel.label).sequences.get(key, {})
+        notes.append(f"{panel.label}: MOTA {fmt_value('MOTA', m.get('MOTA'))}%  "
+                     f"IDF1 {fmt_value('IDF1', m.get('IDF1'))}%  IDSW {fmt_value('IDSW', m.get('IDSW'))}")
+    gif = render_overlay_gif([p for _, p in panels], frames, start, max_bytes, notes=notes)
+    where = keys[0] if len(keys) == 1 else ", ".join(f"{p.label}: {k}" for k, p in panels)
+    has_gt = any(p.seq.gt is not None for _, p in panels)
+    caption = (f"{where}, frames {gif.first_frame}-{gif.first_frame + gif.frames - 1} "
+               f"({gif.size[0]}×{gif.size[1]} px, {len(gif.data) / 1e6:.1f} MB). "
+               + ("Thin white: ground truth; coloured" if has_gt else "Coloured")
+               + f": the tracker's boxes with their ids and the last {TRAIL_FRAMES} frames of each track's "
+               "path (feet point). A person whose box changes colour got a new id: a fragmented track or an identity "
+               "switch.")
+    return [Heading("Tracking overlay", 3), Image("overlay.gif", gif.data, "tracking overlay", caption, "image/gif")], gif
+
+
+# --- the whole report ---------------------------------------------------------------------------------
+
+def build_report(run_dirs: Sequence[str | Path], out: str | Path | None = None, fmt: str = "html",
+                 gif_sequence: str | None = None, gif_frames: int = DEFAULT_FRAMES, gif_start: int = 1,
+                 gif: bool = True, max_gif_bytes: int = MAX_BYTES) -> Report:
+    """Read the run folders and write ``out/report.html`` (self-contained) or ``out/report.md`` + pictures.
+
+    ``out`` defaults to ``<first run dir>/report``. Bad folders or arguments raise MotBenchError subclasses.
+    """
+    if fmt not in FORMATS:
+        raise ConfigError(f"--format {fmt!r}: expected one of {', '.join(FORMATS)}")
+    if gif_frames < 1:
+        raise ConfigError(f"--gif-frames {gif_frames}: must be >= 1")
+    if gif_start < 1:
+        raise ConfigError(f"--gif-start {gif_start}: frames are numbered from 1")
+    runs = load_runs(list(run_dirs))
+    warnings = comparability_warnings(runs)
+    failed = sum(len(r.failed) for r in runs)
+    if failed:
+        warnings.append(f"{failed} cell(s) failed and are left out of the numbers (see Failed cells)")
+    figures: dict[str, bytes] = {}
+    body: list[Block] = _tracking(runs, figures)
+    movie: OverlayGif | None = None
+    if gif and any(r.metrics is not None for r in runs):
+        blocks, movie = _overlay(runs, gif_sequence, gif_frames, gif_start, max_gif_bytes, warnings)
+        body += blocks
+        if movie is not None:
+            figures["overlay.png"] = _png(movie.still)
+    body += _reid(runs, figures) + _ood(runs, figures) + _failed(runs) + _per_fold_details(runs)
+    blocks = _header(runs, warnings) + body
+    title = "mot-bench report: " + ", ".join(r.label for r in runs)
+    out_dir = Path(out) if out is not None else runs[0].path / "report"
+    files: list[Path] = []
+    if fmt == "html":
+        from mot_bench.report.html import render_html
+
+        path = out_dir / "report.html"
+        write_text_atomic(path, render_html(title, blocks))
+        files.append(path)
+    else:
+        from mot_bench.report.markdown import images, render_markdown
+
+        for image in images(blocks):
+            write_bytes_atomic(out_dir / image.name, image.data)
+            files.append(out_dir / image.name)
+        path = out_dir / "report.md"
+        write_text_atomic(path, render_markdown(title, blocks))
+        files.append(path)
+    return Report(path, files, warnings, figures, movie)
+
+
+def _png(rgb: np.ndarray) -> bytes:
+    import cv2
+
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise MotBenchError("OpenCV could not encode a PNG")
+    return buf.tobytes()
