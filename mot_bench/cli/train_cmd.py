@@ -1,0 +1,129 @@
+"""``mot-bench train``: train the vMF re-ID encoder (thesis algorithm 1) or the ArcFace baseline on a fold.
+
+Patches come from the fold's learning split (``reid_split``); the fold's gallery/query are scored after
+every epoch (Rank-1 / mAP / mean direction). Writes ``DIR/model.pt``, ``DIR/config.json``,
+``DIR/history.json`` (and ``DIR/resume.pt`` each epoch, for ``--resume``). The config records the full
+command line that reproduces the run.
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+from mot_bench.errors import ConfigError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from mot_bench.data.specs import DEFAULT_DATASET
+    from mot_bench.reid.data import DEFAULT_PER_IDENTITY
+    from mot_bench.reid.models import BACKBONES
+    from mot_bench.reid.train import DEFAULT_SCHEDULES
+
+    small, wrn = DEFAULT_SCHEDULES["small"], DEFAULT_SCHEDULES["wrn50_2"]
+    p = sub.add_parser(
+        "train",
+        help="train a re-ID encoder (vMF or ArcFace) on a re-ID fold",
+        description="Train the patch encoder on the learning split of a long-term re-ID fold. Defaults per "
+        f"backbone: small {small['epochs']} epochs, lr {small['lr']:g} x{small['lr_gamma']:g} every "
+        f"{small['lr_step']}; wrn50_2 {wrn['epochs']} epochs, lr {wrn['lr']:g} x{wrn['lr_gamma']:g} every "
+        f"{wrn['lr_step']} (thesis 6.2.1.3).",
+    )
+    p.add_argument("--model", choices=("vmf", "arcface"), default="vmf", help="loss/head (default vmf)")
+    p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
+    p.add_argument("--fold", type=int, default=0, metavar="K", help="fold of --protocol (default 0)")
+    p.add_argument("--protocol", choices=("reid", "tracking"), default="reid",
+                   help="reid: learn on the re-ID fold's learning tracklets, validate on its gallery/query "
+                        "(default); tracking: learn on the tracking fold's learning videos, for a tracker's encoder "
+                        "(no re-ID validation)")
+    p.add_argument("--backbone", choices=BACKBONES, default="small", help="encoder backbone (default small)")
+    p.add_argument("--epochs", type=int, default=None, metavar="N", help="epochs (default: the backbone's schedule)")
+    p.add_argument("--batch-size", type=int, default=64, metavar="B", help="batch size (default 64)")
+    p.add_argument("--lr", type=float, default=None, help="Adam learning rate (default: the backbone's schedule)")
+    p.add_argument("--lr-step", type=int, default=None, metavar="N", help="multiply the rate by --lr-gamma every N epochs")
+    p.add_argument("--lr-gamma", type=float, default=None, help="learning-rate decay factor (default 0.5)")
+    p.add_argument("--kappa", type=float, default=15.0, help="vMF concentration (default 15, thesis 5.3.2)")
+    p.add_argument("--arcface-scale", type=float, default=30.0, help="ArcFace scale s (default 30)")
+    p.add_argument("--arcface-margin", type=float, default=0.5, help="ArcFace angular margin m in radians (default 0.5)")
+    p.add_argument("--embedding-dim", type=int, default=128, metavar="D", help="embedding dimension (default 128)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--threads", type=int, default=2, metavar="N",
+                   help="torch CPU threads (default 2; fixed so runs are reproducible, recorded in the config)")
+    p.add_argument("--device", default="cpu", help="cpu (default; deterministic, tested) or cuda (for wrn50_2)")
+    p.add_argument("--per-identity", type=int, default=DEFAULT_PER_IDENTITY, metavar="N",
+                   help=f"patches per identity and video, evenly spaced (default {DEFAULT_PER_IDENTITY})")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/train/<model>-<backbone>-fold<K>)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out from its last epoch")
+    p.add_argument("--no-validation", action="store_true", help="skip the per-epoch gallery/query scoring")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (epoch lines are still printed)")
+    p.set_defaults(func=main)
+
+
+def canonical_command(args: argparse.Namespace, settings: Any, out: Path) -> str:
+    """The full command line (every setting explicit) that reproduces this run."""
+    parts = ["mot-bench", "train", "--model", settings.model, "--dataset", args.dataset,
+             "--protocol", getattr(args, "protocol", "reid"), "--fold", str(args.fold),
+             "--backbone", settings.backbone, "--epochs", str(settings.epochs), "--batch-size", str(settings.batch_size),
+             "--lr", f"{settings.lr:g}", "--lr-step", str(settings.lr_step), "--lr-gamma", f"{settings.lr_gamma:g}",
+             "--kappa", f"{settings.kappa:g}", "--embedding-dim", str(settings.embedding_dim),
+             "--seed", str(settings.seed), "--threads", str(settings.threads), "--per-identity", str(args.per_identity)]
+    if settings.model == "arcface":
+        parts += ["--arcface-scale", f"{settings.arcface_scale:g}", "--arcface-margin", f"{settings.arcface_margin:g}"]
+    if settings.device != "cpu":
+        parts += ["--device", settings.device]
+    if args.no_validation:
+        parts.append("--no-validation")
+    parts += ["--out", str(out)]
+    return shlex.join(parts)
+
+
+def main(args: argparse.Namespace) -> int:
+    from mot_bench.data.specs import load_dataset
+    from mot_bench.reid.data import fold_patches
+    from mot_bench.reid.train import TrainSettings, train_model
+
+    if args.per_identity is not None and args.per_identity < 1:
+        raise ConfigError(f"--per-identity must be >= 1, got {args.per_identity}")
+    settings = TrainSettings(
+        model=args.model, backbone=args.backbone, embedding_dim=args.embedding_dim, kappa=args.kappa,
+        arcface_scale=args.arcface_scale, arcface_margin=args.arcface_margin, epochs=args.epochs,
+        batch_size=args.batch_size, lr=args.lr, lr_step=args.lr_step, lr_gamma=args.lr_gamma,
+        seed=args.seed, threads=args.threads, device=args.device,
+    ).resolved()
+    out = Path(args.out) if args.out else Path("runs") / "train" / f"{settings.model}-{settings.backbone}-fold{args.fold}"
+    dataset = load_dataset(args.dataset)
+    dataset_meta = {k: dataset.meta[k] for k in ("variant", "seed", "generator_version") if k in dataset.meta}
+    if args.protocol == "tracking":
+        from mot_bench.data.splits import fold_count
+        from mot_bench.reid.data import tracking_fold_learning
+
+        if not 0 <= args.fold < fold_count("tracking"):
+            raise ConfigError(f"--fold {args.fold}: out of range, tracking folds are 0..{fold_count('tracking') - 1}")
+        learning = tracking_fold_learning(dataset, args.fold, per_identity=args.per_identity)
+        print(f"tracking fold {args.fold} of {dataset.spec}: {len(learning)} learning patches of "
+              f"{len(set(learning.pids.tolist()))} identities from the learning videos", file=sys.stderr)
+        validation = None
+        extra = {"dataset": dataset.spec, "fold": int(args.fold), "protocol_task": "tracking",
+                 "per_identity": args.per_identity, "command": canonical_command(args, settings, out),
+                 "patch_counts": {"learning": len(learning)}, "dataset_meta": dataset_meta}
+    else:
+        fold = fold_patches(dataset, args.fold, per_identity=args.per_identity)
+        counts = fold.counts()
+        print(f"re-ID fold {args.fold} of {dataset.spec}: {counts['learning']} learning patches of "
+              f"{len(set(fold.learning.pids.tolist()))} identities, {counts['gallery']} gallery, {counts['query']} query",
+              file=sys.stderr)
+        learning = fold.learning
+        validation = None if args.no_validation or counts["gallery"] == 0 else (fold.gallery, fold.query)
+        extra = {"dataset": dataset.spec, "fold": int(args.fold), "protocol_task": "reid",
+                 "per_identity": args.per_identity, "command": canonical_command(args, settings, out),
+                 "patch_counts": counts, "split_protocol": fold.split.protocol,
+                 "patch_fingerprint": fold.fingerprint, "dataset_meta": dataset_meta}
+    result = train_model(settings, learning, out, validation, resume=args.resume, extra_config=extra,
+                         progress=not args.no_progress)
+    val = result.config.get("validation") or {}
+    summary = ", ".join(f"{k} {100 * v:.2f}%" for k, v in val.items() if v is not None)
+    print(f"wrote {out / 'model.pt'} ({result.config['train_seconds']:.0f} s of training)"
+          + (f"; validation {summary}" if summary else ""))
+    return 0

@@ -1,0 +1,87 @@
+"""The vMF tracker: equation 14, Hungarian association, and mean-direction re-identification after a gap."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mot_bench.data.patches import extract_patches
+from mot_bench.data.sequence import Dataset, GroundTruth, Sequence
+from mot_bench.errors import ConfigError
+from mot_bench.protocol import Cell
+from mot_bench.reid.train import TrainSettings, train_model
+from mot_bench.runner import RunSpec, run_cell
+from mot_bench.testing import walking_dataset
+
+from baselines.vmf import VMFTracker
+
+
+@pytest.fixture(scope="module")
+def walkers():
+    """Four walkers; person 1 is missing from the detections (hidden) in frames 9-14."""
+    base = walking_dataset(n_people=4, n_frames=30, width=200, height=140)
+    seq = base["walk"]
+    gt = seq.gt
+    hidden = (gt.ids == 1) & (gt.frames >= 9) & (gt.frames <= 14)
+    return base, Dataset("test:hidden", "test", {"walk": Sequence(seq.info, seq.frames, gt.select(~hidden))})
+
+
+@pytest.fixture(scope="module")
+def model_dir(walkers, tmp_path_factory):
+    """A real vMF encoder trained (algorithm 1, a few epochs) on the walkers' own patches."""
+    full, _ = walkers
+    patches = extract_patches(full)
+    out = tmp_path_factory.mktemp("vmf")
+    settings = TrainSettings(model="vmf", epochs=6, batch_size=16, lr=3e-3, seed=0, threads=1, embedding_dim=16)
+    train_model(settings, patches, out, progress=False, log=lambda _: None)
+    return out
+
+
+def test_equation_14_by_hand():
+    det_emb = np.array([[1.0, 0.0], [0.0, 1.0]])
+    trk_emb = np.array([[1.0, 0.0], [np.sqrt(0.5), np.sqrt(0.5)]])
+    det_boxes = np.array([[0, 0, 2, 2], [10, 0, 2, 2.0]])
+    trk_boxes = np.array([[0, 0, 2, 2], [4, 0, 2, 2.0]])
+    sim = VMFTracker.similarity(det_emb, det_boxes, trk_emb, trk_boxes)
+    dist = np.array([[0.0, 4.0], [10.0, 6.0]])
+    position = (10.0 - dist) / 10.0
+    appearance = (np.array([[1.0, np.sqrt(0.5)], [0.0, np.sqrt(0.5)]]) + 1) / 2
+    np.testing.assert_allclose(sim, appearance * position)
+
+
+def _ids_of_person_1(dataset: Dataset, result) -> set[int]:
+    gt = dataset["walk"].gt
+    ids = set()
+    for f, tid, box in zip(result.frames, result.ids, result.boxes):
+        rows = gt.rows(int(f))
+        for r in rows:
+            if gt.ids[r] == 1 and np.allclose(gt.boxes[r], box, atol=1e-6):
+                ids.add(int(tid))
+    return ids
+
+
+@pytest.mark.parametrize("reid, expected_ids", [(True, 1), (False, 2)])
+def test_reidentification_after_occlusion(walkers, model_dir, reid, expected_ids):
+    _, hidden = walkers
+    spec = RunSpec("vmf", [f"model={model_dir}", f"reid={reid}", "reid_min_cos=0.3", "min_score=0"],
+                   detector="oracle",
+                   detector_params=["miss_rate=0", "occlusion_miss=0", "small_miss=0", "jitter=0", "fp_rate=0",
+                                    "score_noise=0"])
+    result = run_cell(hidden, Cell(None, "walk"), spec)
+    assert result.status == "ok", result.error
+    assert len(_ids_of_person_1(hidden, result.tracks)) == expected_ids
+    assert result.metrics["IDSW"] == expected_ids - 1 and result.metrics["FP"] == 0  # a new id is a switch
+
+
+def test_missing_committed_model_is_a_clear_error():
+    with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
+        VMFTracker(fold=9)
+
+
+def test_needs_frames(model_dir):
+    tracker = VMFTracker(model=str(model_dir))
+    tracker.reset(None)
+    with pytest.raises(ValueError, match="needs frames"):
+        tracker.update(np.zeros((0, 5)), None)
+    assert VMFTracker.needs_frames
+    out = tracker.update(np.zeros((0, 5)), np.zeros((40, 40, 3), np.uint8))
+    assert out.shape == (0, 5)
