@@ -21,7 +21,7 @@ def test_ray_executor_matches_sequential(tmp_path, capsys):
     sequential, files = _run(capsys, tmp_path, "seq")
     on_ray, ray_files = _run(capsys, tmp_path, "ray", "--executor", "ray", "--workers", "2")
     assert on_ray == sequential
-    assert ray_files == files and len(files) == 4
+    assert ray_files == files and len(files) == 6  # every video of synthetic:tiny
 
 
 def test_process_pool_matches_sequential(tmp_path, capsys):
