@@ -32,26 +32,30 @@ def has_protocol(dataset: Dataset) -> bool:
     return dataset.kind in PROTOCOL_KINDS
 
 
+def fold_list(value: str | int | None, count: int, default: list[int] | None = None) -> list[int]:
+    """``--fold`` as a list: ``"all"``, one fold number in 0..count-1, or None (``default``, else fold 0)."""
+    if value is None:
+        return list(default) if default is not None else [0]
+    if value == "all":
+        return list(range(count))
+    try:
+        fold = int(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"--fold must be a fold number 0..{count - 1} or 'all', not {value!r}") from None
+    if not 0 <= fold < count:
+        raise ConfigError(f"--fold {fold} is out of range: valid folds are 0..{count - 1}")
+    return [fold]
+
+
 def parse_folds(value: str | int | None, dataset: Dataset, task: str = "tracking") -> list[int | None]:
-    """``"all"``, an integer, or None (the default: fold 0 for protocol datasets)."""
+    """The folds of a run: ``"all"``, an integer, or None (fold 0); ``[None]`` for datasets without a protocol."""
     if not has_protocol(dataset):
         if value not in (None, "all", 0, "0"):
             raise ConfigError(f"--fold {value}: dataset kind {dataset.kind!r} has no protocol folds; leave --fold out")
         return [None]
     from mot_bench.data.splits import fold_count
 
-    count = fold_count(task)
-    if value is None:
-        return [0]
-    if value == "all":
-        return list(range(count))
-    try:
-        fold = int(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"--fold {value!r}: expected an integer in 0..{count - 1} or 'all'") from None
-    if not 0 <= fold < count:
-        raise ConfigError(f"--fold {fold}: out of range, valid folds are 0..{count - 1} or 'all'")
-    return [fold]
+    return list(fold_list(value, fold_count(task)))
 
 
 def select_sequences(dataset: Dataset, split: str, fold: int | None, protocol: str = DEFAULT_PROTOCOL) -> list[str]:

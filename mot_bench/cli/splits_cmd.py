@@ -27,15 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _folds(text: str, count: int) -> list[int]:
-    if text == "all":
-        return list(range(count))
-    try:
-        fold = int(text)
-    except ValueError:
-        raise ConfigError(f"--fold must be a fold number 0..{count - 1} or 'all', not {text!r}") from None
-    if not 0 <= fold < count:
-        raise ConfigError(f"--fold {fold} is out of range: valid folds are 0..{count - 1}")
-    return [fold]
+    from mot_bench.protocol import fold_list
+
+    return fold_list(text, count)
 
 
 def _units(units: list[dict[str, Any]]) -> str:
