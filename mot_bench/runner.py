@@ -163,6 +163,11 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     started = time.perf_counter()
     tracker, _ = plugins.build("trackers", spec.tracker, spec.tracker_params, **fold_override(spec, cell))
     detector, _ = plugins.build("detectors", spec.detector, spec.detector_params)
+    pixels = bool(getattr(tracker, "needs_frames", False)) or bool(getattr(detector, "needs_frames", False))
+    if pixels and not dataset[cell.sequence].has_frames:
+        # e.g. V-IOU on a MOTChallenge folder where only some sequences ship images: skip this one, go on
+        return CellResult(cell, "failed", f"{spec.tracker} or {spec.detector} needs frames and this sequence has no "
+                          "images or video", seconds=time.perf_counter() - started)
     env = TrackingEnv(
         dataset,
         sequences=[cell.sequence],

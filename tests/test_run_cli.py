@@ -178,3 +178,24 @@ def test_help_texts():
     proc = subprocess.run(["mot-bench", "run", "--help"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and "--tracker" in proc.stdout and "--fold" in proc.stdout
     assert Path(sys.executable).exists()
+
+
+@pytest.mark.parametrize("tracker", ["sort", "bytetrack", "viou"])
+def test_every_baseline_on_real_mot_files(mot15_root, tmp_path, capsys, tracker):
+    """det.txt detections on the real MOT15 sequences; V-IOU plays only PETS09-S2L1 (the one with a video)."""
+    rc = main(["run", "--tracker", tracker, "--dataset", f"mot:{mot15_root}", "--output", str(tmp_path / tracker)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    metrics = json.loads((tmp_path / tracker / "metrics.json").read_text())
+    assert metrics["sequences"]["PETS09-S2L1"]["MOTA"] > 0.3
+    if tracker == "viou":
+        assert set(metrics["failed"]) == {"TUD-Campus", "TUD-Stadtmitte"} and "needs frames" in out
+    else:
+        assert not metrics["failed"] and len(metrics["sequences"]) == 3
+
+
+@pytest.mark.parametrize("tracker", ["viou", "sort", "bytetrack"])
+def test_every_baseline_on_synthetic_with_oracle(tmp_path, capsys, tracker):
+    combined = run_json(capsys, "--tracker", tracker, "--dataset", TINY, "--detector", "oracle",
+                        "--output", str(tmp_path / tracker))
+    assert 0.3 < combined["MOTA"] <= 1.0 and combined["IDF1"] > 0.2
