@@ -79,6 +79,32 @@ class IOUTracker(Tracker):
         boxes = np.array([self._history[f - 1][r, :4] for f, r in zip(frames, track.rows)])
         return revision_rows(frames, track.tid, boxes, keep=0)
 
+    @staticmethod
+    def _greedy(iou: np.ndarray, sigma_iou: float) -> tuple[list[int], list[bool]]:
+        """The reference's rule: each track in order takes the best detection still free, if IoU >= sigma_iou.
+
+        A track's first maximum over *all* detections is also its first maximum over the free ones unless an
+        earlier track took it, so the row scan (the reference's ``max``) is needed only on such conflicts.
+        """
+        rows = iou.tolist()
+        best = iou.argmax(axis=1).tolist()  # first maximum in detection order, as the reference's max()
+        free = [True] * iou.shape[1]
+        choice, good = [], []
+        for row, j in zip(rows, best):
+            if not free[j]:
+                remaining = [k for k, f in enumerate(free) if f]
+                if not remaining:
+                    choice.append(-1)
+                    good.append(False)
+                    continue
+                j = max(remaining, key=row.__getitem__)
+            ok = row[j] >= sigma_iou
+            if ok:
+                free[j] = False
+            choice.append(j)
+            good.append(ok)
+        return choice, good
+
     def update(self, detections: np.ndarray, frame: np.ndarray | None = None) -> np.ndarray | TrackUpdate:
         """Extend, end and start tracks for one frame; returns ``(M, 5) id x y w h`` of the active tracks."""
         self._frame += 1
@@ -94,30 +120,29 @@ class IOUTracker(Tracker):
         boxes = dets[:, :4]
 
         active, prev_rows = self._active, self._prev_rows
-        iou_rows: list[list[float]] = []
-        if active and n:
-            iou_rows = iou_matrix(self._prev_boxes, boxes).tolist()
-        remaining = list(range(n))
         ids = [0] * n
         kept: list[_Track] = []
         kept_rows: list[int] = []
         deletions: list[np.ndarray] = []
         sigma_iou = self.sigma_iou
-        for track, prow in zip(active, prev_rows):
-            if remaining:
-                row = iou_rows[prow]
-                best = max(remaining, key=row.__getitem__)  # first maximum in detection order
-                if row[best] >= sigma_iou:
-                    track.rows.append(best)
-                    if scores[best] > track.max_score:
-                        track.max_score = scores[best]
-                    remaining.remove(best)
-                    ids[best] = track.tid
+        taken = [False] * n
+        if active and n:
+            iou = iou_matrix(self._prev_boxes, boxes)[prev_rows]  # row i: track active[i]
+            choice, good = self._greedy(iou, sigma_iou)
+            for track, j, ok in zip(active, choice, good):
+                if ok:
+                    track.rows.append(j)
+                    if scores[j] > track.max_score:
+                        track.max_score = scores[j]
+                    taken[j] = True
+                    ids[j] = track.tid
                     kept.append(track)
-                    kept_rows.append(best)
-                    continue
-            if not self._passes(track):
-                deletions.append(self._delete(track))
+                    kept_rows.append(j)
+                elif not self._passes(track):
+                    deletions.append(self._delete(track))
+        else:
+            deletions = [self._delete(t) for t in active if not self._passes(t)]
+        remaining = [j for j in range(n) if not taken[j]]
         for j in remaining:
             track = _Track(self._next_id, self._frame, scores[j], j)
             self._next_id += 1

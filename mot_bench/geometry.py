@@ -25,18 +25,30 @@ def _intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
-    """IoU of every box in ``a`` (N, 4) with every box in ``b`` (M, 4) as an (N, M) float64 array."""
-    a, b = _corners(a_xywh), _corners(b_xywh)
+    """IoU of every box in ``a`` (N, 4) with every box in ``b`` (M, 4) as an (N, M) float64 array.
+
+    Written for small inputs too (trackers call it every frame): few temporaries, no stacking.
+    """
+    a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
     if a.shape[0] == 0 or b.shape[0] == 0:
         return np.zeros((a.shape[0], b.shape[0]), dtype=np.float64)
-    inter = _intersection(a, b)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    valid = (area_a[:, None] > _EPS) & (area_b[None, :] > _EPS) & (union > _EPS)
+    ax1, ay1 = a[:, 0:1], a[:, 1:2]
+    ax2, ay2 = ax1 + a[:, 2:3], ay1 + a[:, 3:4]
+    bx1, by1 = b[:, 0], b[:, 1]
+    bx2, by2 = bx1 + b[:, 2], by1 + b[:, 3]
+    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
+    np.maximum(iw, 0.0, out=iw)
+    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
+    np.maximum(ih, 0.0, out=ih)
+    inter = iw * ih
+    area_a = (ax2 - ax1) * (ay2 - ay1)
+    area_b = (bx2 - bx1) * (by2 - by1)
+    union = area_a + area_b - inter
+    valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
     out = np.zeros_like(inter)
     np.divide(inter, union, out=out, where=valid)
-    return np.clip(out, 0.0, 1.0)
+    return np.minimum(out, 1.0, out=out)
 
 
 def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
