@@ -66,6 +66,10 @@ class VMFTracker(Tracker):
         reid_min_cos: minimum cosine between a detection and its nearest mean direction for equation 13 to
             be trusted (ours, 0.7: below it the person is more likely someone the model never saw).
         memory: frames a lost track stays available for re-identification (ours, 90 = 3 s at 30 fps).
+        lost_matching: before equation 13, match the detections left over to recently lost tracks by equation 14
+            against each track's last box and embedding (ours: the thesis keeps only frame t-1, so every missed
+            detection would end a track; set false for the thesis' exact scheme).
+        lost_threshold: minimum equation-14 similarity for that second stage (ours, 0.6).
     """
 
     needs_frames = True
@@ -79,6 +83,8 @@ class VMFTracker(Tracker):
         reid: bool = True,
         reid_min_cos: float = 0.7,
         memory: int = 90,
+        lost_matching: bool = True,
+        lost_threshold: float = 0.6,
     ) -> None:
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f"threshold must be in [0, 1], got {threshold}")
@@ -92,6 +98,8 @@ class VMFTracker(Tracker):
         self.reid = bool(reid)
         self.reid_min_cos = float(reid_min_cos)
         self.memory = int(memory)
+        self.lost_matching = bool(lost_matching)
+        self.lost_threshold = float(lost_threshold)
         self.encoder = load_encoder(tracking_model_path(model, self.fold))
         self.reset(None)
 
@@ -129,7 +137,9 @@ class VMFTracker(Tracker):
         t = self._frame
         dets = np.asarray(detections, dtype=np.float64).reshape(-1, 5)
         h, w = frame.shape[:2]
-        inside = (dets[:, 0] < w) & (dets[:, 1] < h) & (dets[:, 0] + dets[:, 2] > 0) & (dets[:, 1] + dets[:, 3] > 0)
+        # at least a pixel and a half inside the frame, so the rounded crop is never empty
+        inside = ((dets[:, 0] < w - 1.5) & (dets[:, 1] < h - 1.5)
+                  & (dets[:, 0] + dets[:, 2] > 1.5) & (dets[:, 1] + dets[:, 3] > 1.5))
         dets = dets[(dets[:, 4] >= self.min_score) & (dets[:, 2] > 0) & (dets[:, 3] > 0) & inside]
         boxes = dets[:, :4]
         emb = self.encoder.embed(self._patches(frame, boxes)).astype(np.float64)
@@ -148,6 +158,20 @@ class VMFTracker(Tracker):
         self._lost = [tr for tr in self._lost if t - tr.last_frame <= self.memory]
 
         unmatched = [i for i in range(len(dets)) if i not in matched_det]
+        if self.lost_matching and unmatched and self._lost:
+            # second stage: equation 14 between the detections left over and the recently lost tracks, so a
+            # person missed by the detector for a few frames continues their track
+            lost = self._lost
+            sim = self.similarity(emb[unmatched], boxes[unmatched], np.stack([tr.embedding for tr in lost]),
+                                  np.stack([tr.box for tr in lost]))
+            rows, cols = linear_sum_assignment(-sim)
+            taken = []
+            for r, c in zip(rows, cols):
+                if sim[r, c] >= self.lost_threshold:
+                    matched_det[unmatched[int(r)]] = lost[int(c)]
+                    taken.append(lost[int(c)])
+            self._lost = [tr for tr in lost if all(tr is not x for x in taken)]
+            unmatched = [i for i in range(len(dets)) if i not in matched_det]
         if self.reid and unmatched and self._lost:
             pids, cosines = self.encoder.nearest_identity(emb[unmatched])
             order = np.argsort(-cosines, kind="stable")

@@ -9,7 +9,8 @@ Layout of a board folder (``leaderboards/`` by default, or ``--leaderboard DIR``
 A method declaration: ``{"method": NAME, "tracker": ..., "params": [...], "detector": ..., "folds": "all",
 "check_folds": [0], "tolerance": 0.0}`` (tracking; re-ID and OOD tasks declare their own keys). ``--check``
 re-runs each declaration on its ``check_folds`` and compares every metric of those folds with the stored row:
-exactly (tolerance 0) for deterministic methods, within the declared tolerance for trained ones. A change in
+exactly (tolerance 0) for deterministic methods, within the declared tolerance for trained ones (absolute for
+ratios, relative for counts such as IDSW). A change in
 either direction fails; ``--update`` records the new truth.
 """
 from __future__ import annotations
@@ -237,7 +238,11 @@ def check(board: Path, method: str | None = None, workers: int = 1, log: Callabl
                     problems.append(f"{task}/{name} fold {fold_key}: not in the committed row")
                     continue
                 for key in sorted(set(stored) | set(fresh)):
-                    if _differs(stored.get(key), fresh.get(key), 0.0 if key in COUNT_KEYS else tolerance):
+                    old_value = stored.get(key)
+                    allowed = tolerance
+                    if key in COUNT_KEYS and isinstance(old_value, (int, float)):
+                        allowed = tolerance * max(abs(float(old_value)), 1.0)  # counts: relative tolerance
+                    if _differs(old_value, fresh.get(key), allowed):
                         problems.append(f"{task}/{name} fold {fold_key} {key}: committed {stored.get(key)!r}, "
                                         f"now {fresh.get(key)!r} (tolerance {tolerance:g})")
             for key, value in result.config.items():

@@ -59,10 +59,12 @@ def _ids_of_person_1(dataset: Dataset, result) -> set[int]:
     return ids
 
 
-@pytest.mark.parametrize("reid, expected_ids", [(True, 1), (False, 2)])
-def test_reidentification_after_occlusion(walkers, model_dir, reid, expected_ids):
+@pytest.mark.parametrize("reid, lost_matching, expected_ids", [(True, False, 1), (False, True, 1), (False, False, 2)])
+def test_reidentification_after_occlusion(walkers, model_dir, reid, lost_matching, expected_ids):
+    """Eq. 13 (mean directions) or the lost-track stage each bring person 1 back; neither: a new id."""
     _, hidden = walkers
-    spec = RunSpec("vmf", [f"model={model_dir}", f"reid={reid}", "reid_min_cos=0.3", "min_score=0"],
+    spec = RunSpec("vmf", [f"model={model_dir}", f"reid={reid}", f"lost_matching={lost_matching}",
+                           "reid_min_cos=0.3", "min_score=0"],
                    detector="oracle",
                    detector_params=["miss_rate=0", "occlusion_miss=0", "small_miss=0", "jitter=0", "fp_rate=0",
                                     "score_noise=0"])

@@ -95,6 +95,9 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
         path = resolve_checkpoint_dir(ref)
         config = read_config(path)
         same_data = config.get("dataset") == dataset.spec
+        if same_data and config.get("protocol_task", "reid") != "reid":
+            raise ConfigError(f"{path} was trained on the learning videos of a {config['protocol_task']} fold, which "
+                              "overlap every re-ID fold's gallery/query; score a re-ID checkpoint instead")
         own = int(config.get("fold", 0))
         folds = _parse_folds(fold_text, count, [own] if same_data else [0])
         leaks = [k for k in folds if same_data and k != own]

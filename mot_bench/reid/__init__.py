@@ -1,0 +1,14 @@
+"""Re-identification: the vMF patch encoder (thesis ch. 5), the ArcFace baseline, training and evaluation.
+
+Modules: ``models`` (backbones, encoder), ``losses`` (vMF head, eq. 7-8; ArcFace head), ``train``
+(algorithm 1, determinism, resume), ``checkpoint`` (model.pt + config.json), ``metrics`` / ``evaluate``
+(CMC, mAP, mean-direction accuracy), ``data`` (fold patches and their cache), ``embed`` (inference API),
+``plots`` (figures 11 and 12), ``toy`` (procedural patches for tests and benchmarks).
+
+Trackers use :func:`load_encoder` and :meth:`ReidEncoder.embed`; see :mod:`mot_bench.reid.embed`.
+"""
+from __future__ import annotations
+
+from mot_bench.reid.embed import ReidEncoder, load_encoder
+
+__all__ = ["ReidEncoder", "load_encoder"]

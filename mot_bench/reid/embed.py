@@ -1,0 +1,118 @@
+"""The inference API trackers call: load an encoder once, then ``embed(patches) -> (N, D)`` per frame.
+
+    from mot_bench.reid import load_encoder
+    enc = load_encoder("vmf")              # committed default (fold 0), or a checkpoint folder / model.pt
+    emb = enc.embed(patches)               # uint8 (N, 64, 48, 3) RGB -> float32 (N, 128), unit rows
+    enc.mean_directions                    # (C, 128) learned vMF means (None for ArcFace)
+    enc.identities                         # (C,) identity of each mean direction
+    pids, cos = enc.nearest_identity(emb)  # eq. 13
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from mot_bench.errors import ConfigError
+from mot_bench.reid.checkpoint import CheckpointError, load_model
+from mot_bench.reid.models import PatchEncoder, ReidModel, patches_to_tensor
+
+EMBED_BATCH = 256
+DEFAULT_MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+DEFAULT_NAMES = ("vmf", "arcface")
+
+
+def embed_patches(encoder: PatchEncoder, patches: np.ndarray, batch_size: int = EMBED_BATCH) -> torch.Tensor:
+    """Embed uint8 patches (N, 64, 48, 3) in eval mode, in fixed-size batches: (N, D) float32 CPU tensor."""
+    arr = np.asarray(patches)
+    device = next(encoder.parameters()).device
+    was_training = encoder.training
+    encoder.eval()
+    out = []
+    try:
+        with torch.no_grad():
+            for start in range(0, arr.shape[0], batch_size):
+                out.append(encoder(patches_to_tensor(arr[start:start + batch_size]).to(device)).cpu())
+    finally:
+        encoder.train(was_training)
+    if not out:
+        patches_to_tensor(arr)  # validates the shape of an empty batch too
+        return torch.zeros(0, int(encoder.embedding_dim))
+    return torch.cat(out)
+
+
+def default_checkpoint(name: str, fold: int = 0) -> Path:
+    """The committed checkpoint folder ``mot_bench/models/<name>/fold<k>``."""
+    if name not in DEFAULT_NAMES:
+        raise ConfigError(f"unknown default model {name!r}; choose one of {', '.join(DEFAULT_NAMES)} or give a checkpoint path")
+    folder = DEFAULT_MODELS_DIR / name / f"fold{fold}"
+    if not (folder / "model.pt").is_file():
+        raise CheckpointError(f"{folder}: no committed {name} checkpoint for fold {fold}")
+    return folder
+
+
+def resolve_model_ref(ref: str | Path, fold: int = 0) -> Path:
+    """``vmf`` / ``arcface`` -> the committed fold checkpoint; anything else is a path."""
+    if isinstance(ref, str) and ref in DEFAULT_NAMES and not Path(ref).exists():
+        return default_checkpoint(ref, fold)
+    return Path(ref)
+
+
+class ReidEncoder:
+    """A loaded re-ID model for inference. Cheap to call per frame; not thread-safe across threads."""
+
+    def __init__(self, model: ReidModel, config: dict[str, Any], path: Path | None = None,
+                 device: str = "cpu") -> None:
+        self.model = model.eval().to(resolve_device(device))
+        self.config = config
+        self.path = path
+        self.kind: str = config["model"]
+        self.identities = np.asarray(config["identities"])
+        self.embedding_dim = int(config["embedding_dim"])
+
+    def embed(self, patches: np.ndarray, batch_size: int = EMBED_BATCH) -> np.ndarray:
+        """uint8 RGB patches (N, 64, 48, 3) -> float32 unit embeddings (N, D). N may be 0."""
+        arr = np.asarray(patches)
+        if arr.ndim == 4 and arr.shape[0] == 0:
+            patches_to_tensor(arr)
+            return np.zeros((0, self.embedding_dim), dtype=np.float32)
+        return embed_patches(self.model.encoder, arr, batch_size).numpy()
+
+    @property
+    def mean_directions(self) -> np.ndarray | None:
+        """The learned vMF mean directions (C, D) (class i is ``identities[i]``); None for ArcFace."""
+        if self.kind != "vmf":
+            return None
+        return self.model.directions().detach().cpu().numpy().copy()
+
+    @property
+    def class_directions(self) -> np.ndarray:
+        """Per-class directions of either head: vMF means or ArcFace's normalised class weights."""
+        return self.model.directions().detach().cpu().numpy().copy()
+
+    def nearest_identity(self, embeddings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 13: the identity of the nearest class direction and its cosine similarity, per row."""
+        sims = np.asarray(embeddings, dtype=np.float64) @ self.class_directions.astype(np.float64).T
+        best = np.argmax(sims, axis=1)
+        return self.identities[best], sims[np.arange(sims.shape[0]), best]
+
+
+def resolve_device(device: str) -> torch.device:
+    """``cpu`` or ``cuda[:k]``, checked: a one-line error when CUDA is asked for and absent."""
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"--device {device!r} is not a torch device (use cpu or cuda)") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"--device {device}: CUDA is not available in this torch build / machine")
+    if dev.type not in ("cpu", "cuda"):
+        raise ConfigError(f"--device {device!r}: only cpu and cuda are supported")
+    return dev
+
+
+def load_encoder(ref: str | Path, fold: int = 0, expected_kind: str | None = None, device: str = "cpu") -> ReidEncoder:
+    """Load a checkpoint folder, its ``model.pt``, or a default name (``vmf``/``arcface``, fold ``fold``)."""
+    path = resolve_model_ref(ref, fold)
+    model, config = load_model(path, expected_kind)
+    return ReidEncoder(model, config, path, device)

@@ -1,0 +1,292 @@
+"""Training the re-ID encoder: the vMF learning algorithm (thesis algorithm 1) and the ArcFace baseline.
+
+vMF, algorithm 1: (a) estimate every identity's mean direction from the embeddings of *all* its
+training patches (eq. 8; eval mode, no augmentation) -- the first time from the untrained network --
+then (b) train the CNN for one epoch with those means fixed (eq. 7, Adam); repeat. The means are
+re-estimated after every epoch, so the saved means always belong to the saved weights.
+ArcFace trains its class weights by gradient with the same backbone, batches and schedule.
+
+Determinism: ``torch.manual_seed(seed)`` before the model is built, deterministic algorithms on, a fixed
+thread count (recorded in the config; results may differ with another thread count), and one
+``torch.Generator`` per epoch seeded from (seed, epoch) for shuffling and augmentation. ``resume.pt``
+(after every epoch) holds weights, optimiser, scheduler and RNG states: a resumed run ends with the same
+weights as an uninterrupted one.
+
+Schedules (``DEFAULT_SCHEDULES``): ``wrn50_2`` follows thesis 6.2.1.3 (50 epochs, batch 64, Adam,
+lr 0.2 halved every 25 epochs -- as written; an unusually large Adam rate, override with --lr);
+``small`` uses Adam lr 1e-3 halved every 4 epochs for 12 epochs: on the synthetic benchmark (8.3k
+patches, 60 identities) the vMF training loss flattens by epoch ~10 at a constant 1e-3 (chosen from the
+training loss only, not from validation scores); about 1 min per epoch on 2 free CPU cores.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from mot_bench.errors import ConfigError
+from mot_bench.io import write_json_atomic
+from mot_bench.reid.augment import augment_batch
+from mot_bench.reid.checkpoint import (
+    FORMAT, FORMAT_VERSION, HISTORY, RESUME, CheckpointError, library_versions, load_training_state,
+    save_model, save_training_state, write_probe,
+)
+from mot_bench.reid.embed import embed_patches, resolve_device
+from mot_bench.reid.evaluate import PatchesLike, evaluate_model, format_percent
+from mot_bench.reid.losses import MODEL_KINDS, estimate_mean_directions
+from mot_bench.reid.models import BACKBONES, ReidModel, patches_to_tensor
+
+DEFAULT_SCHEDULES: dict[str, dict[str, Any]] = {
+    "small": {"epochs": 12, "lr": 1e-3, "lr_step": 4, "lr_gamma": 0.5},
+    "wrn50_2": {"epochs": 50, "lr": 0.2, "lr_step": 25, "lr_gamma": 0.5},  # thesis 6.2.1.3
+}
+# Settings that must agree between an interrupted run and its --resume (epochs may grow).
+_RESUME_KEYS = ("model", "backbone", "embedding_dim", "kappa", "arcface_scale", "arcface_margin", "batch_size",
+                "lr", "lr_step", "lr_gamma", "weight_decay", "seed", "flip", "jitter", "identities", "dataset", "fold",
+                "per_identity", "num_train_patches")
+
+
+@dataclass
+class TrainSettings:
+    """Everything that decides the trained weights. ``None`` fields take the backbone's schedule."""
+
+    model: str = "vmf"
+    backbone: str = "small"
+    embedding_dim: int = 128
+    kappa: float = 15.0
+    arcface_scale: float = 30.0
+    arcface_margin: float = 0.5
+    epochs: int | None = None
+    batch_size: int = 64
+    lr: float | None = None
+    lr_step: int | None = None
+    lr_gamma: float | None = None
+    weight_decay: float = 0.0
+    seed: int = 0
+    threads: int = 2
+    device: str = "cpu"
+    flip: bool = True
+    jitter: float = 0.2
+
+    def resolved(self) -> "TrainSettings":
+        """Validate and fill ``None`` fields from ``DEFAULT_SCHEDULES``."""
+        if self.model not in MODEL_KINDS:
+            raise ConfigError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {self.model!r}")
+        if self.backbone not in BACKBONES:
+            raise ConfigError(f"--backbone must be one of {', '.join(BACKBONES)}, got {self.backbone!r}")
+        sched = DEFAULT_SCHEDULES[self.backbone]
+        out = TrainSettings(**{**asdict(self), **{k: sched[k] for k in sched if getattr(self, k) is None}})
+        checks = [
+            (out.epochs >= 1, f"--epochs must be >= 1, got {out.epochs}"),
+            (out.batch_size >= 2, f"--batch-size must be >= 2 (batch norm), got {out.batch_size}"),
+            (out.lr > 0 and math.isfinite(out.lr), f"--lr must be a positive number, got {out.lr}"),
+            (out.lr_step >= 1, f"--lr-step must be >= 1, got {out.lr_step}"),
+            (0 < out.lr_gamma <= 1, f"--lr-gamma must be in (0, 1], got {out.lr_gamma}"),
+            (out.threads >= 1, f"--threads must be >= 1, got {out.threads}"),
+            (out.kappa > 0, f"--kappa must be positive, got {out.kappa}"),
+            (out.embedding_dim >= 2, f"--embedding-dim must be >= 2, got {out.embedding_dim}"),
+            (0 <= out.jitter < 1, f"jitter must be in [0, 1), got {out.jitter}"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ConfigError(message)
+        return out
+
+
+@dataclass
+class TrainResult:
+    model: ReidModel
+    config: dict[str, Any]
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+
+@contextmanager
+def deterministic(seed: int, threads: int, device: str = "cpu") -> Iterator[None]:
+    """Seed torch, force deterministic kernels and fix the thread count; restore the old settings after."""
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    if device.startswith("cuda"):
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")  # deterministic cuBLAS (PyTorch docs)
+    torch.manual_seed(seed)
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True)
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(old_det)
+        torch.set_num_threads(old_threads)
+
+
+def epoch_generator(seed: int, epoch: int) -> torch.Generator:
+    """The generator for shuffling + augmentation of one epoch: depends on (seed, epoch) only."""
+    return torch.Generator().manual_seed(int(seed) * 1_000_003 + int(epoch))
+
+
+def class_labels(pids: np.ndarray) -> tuple[list[int], np.ndarray]:
+    """Sorted identity list (class index -> pid) and the class index of each sample."""
+    pids = np.asarray(pids).reshape(-1)
+    identities, labels = np.unique(pids, return_inverse=True)
+    return [int(p) for p in identities], labels.astype(np.int64)
+
+
+def _batches(n: int, batch_size: int, generator: torch.Generator) -> list[torch.Tensor]:
+    perm = torch.randperm(n, generator=generator)
+    if n <= batch_size:
+        return [perm]
+    usable = n - n % batch_size  # drop the ragged last batch (batch norm needs > 1 sample)
+    return list(perm[:usable].split(batch_size))
+
+
+def _refresh_means(model: ReidModel, x_all: np.ndarray, labels: torch.Tensor) -> float:
+    """Eq. 8 with the current network; returns how far the means moved (1 - mean cosine)."""
+    emb = embed_patches(model.encoder, x_all)
+    new = estimate_mean_directions(emb, labels, model.head.means.shape[0])
+    shift = float(1.0 - (new * model.head.means.cpu()).sum(dim=1).mean())
+    model.head.set_means(new)
+    return shift
+
+
+def _stderr(message: str) -> None:
+    tqdm.write(message, file=sys.stderr)
+
+
+def train_model(
+    settings: TrainSettings,
+    train: PatchesLike,
+    out_dir: str | Path,
+    validation: tuple[PatchesLike, PatchesLike] | None = None,
+    resume: bool = False,
+    extra_config: dict[str, Any] | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] = _stderr,
+) -> TrainResult:
+    """Train, writing ``resume.pt`` + ``history.json`` each epoch and ``model.pt`` + ``config.json`` at the end."""
+    s = settings.resolved()
+    out_dir = Path(out_dir)
+    identities, labels_np = class_labels(train.pids)
+    if len(identities) < 2:
+        raise ConfigError(f"the learning split has {len(identities)} identity; training needs at least 2")
+    x_all = np.asarray(train.patches)
+    patches_to_tensor(x_all[:1])  # shape / dtype check before any work
+    labels = torch.from_numpy(labels_np)
+    config: dict[str, Any] = {
+        **asdict(s), **(extra_config or {}), "identities": identities, "num_train_patches": int(len(labels_np)),
+        "versions": library_versions(), "format": FORMAT, "format_version": FORMAT_VERSION,
+        "schedule": "Adam; lr x lr_gamma every lr_step epochs (StepLR)",
+    }
+    history: list[dict[str, Any]] = []
+    device = resolve_device(s.device)
+    with deterministic(s.seed, s.threads, s.device):
+        model = ReidModel(s.model, s.backbone, s.embedding_dim, len(identities), s.kappa, s.arcface_scale,
+                          s.arcface_margin).to(device)
+        optimizer = torch.optim.Adam(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
+        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=s.lr_step, gamma=s.lr_gamma)
+        start_epoch = 0
+        if resume:
+            start_epoch, history = _restore(out_dir, config, model, optimizer, scheduler)
+            log(f"resuming {out_dir / RESUME} after epoch {start_epoch}")
+        elif s.model == "vmf":
+            _refresh_means(model, x_all, labels)  # algorithm 1, step (a) at epoch 0: untrained network
+        for epoch in range(start_epoch, s.epochs):
+            history.append(_run_epoch(model, optimizer, scheduler, s, epoch, x_all, labels, validation, identities, progress, log))
+            save_training_state(out_dir, {
+                "format": FORMAT, "format_version": FORMAT_VERSION, "epoch": epoch + 1,
+                "settings": {k: config.get(k) for k in _RESUME_KEYS}, "model": model.state_dict(),
+                "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+                "torch_rng": torch.get_rng_state(), "history_json": _json_text(history),
+            })
+            write_json_atomic(out_dir / HISTORY, history)
+    if history:
+        last = history[-1]
+        config["validation"] = {k: last.get(k) for k in ("mAP", "Rank-1", "Rank-20", "MeanDirection") if k in last}
+    config["train_seconds"] = float(sum(h["seconds"] for h in history))
+    save_model(out_dir, model, config)
+    write_probe(out_dir, model)
+    write_json_atomic(out_dir / HISTORY, history)
+    return TrainResult(model, config, history)
+
+
+def _json_text(obj: Any) -> str:
+    import json
+
+    return json.dumps(obj, sort_keys=True)
+
+
+def _restore(out_dir: Path, config: dict[str, Any], model: ReidModel, optimizer: torch.optim.Optimizer,
+             scheduler: Any) -> tuple[int, list[dict[str, Any]]]:
+    import json
+
+    if not (out_dir / RESUME).is_file():
+        raise CheckpointError(f"{out_dir / RESUME}: nothing to resume (no per-epoch state); run without --resume")
+    state = load_training_state(out_dir)
+    saved = state.get("settings", {})
+    for key in _RESUME_KEYS:
+        if saved.get(key) != config.get(key):
+            raise CheckpointError(
+                f"{out_dir / RESUME}: cannot resume, {key} was {_short(saved.get(key))} and is now {_short(config.get(key))}"
+            )
+    if int(state["epoch"]) > int(config["epochs"]):
+        raise CheckpointError(f"{out_dir / RESUME}: already trained {state['epoch']} epochs, more than --epochs {config['epochs']}")
+    try:
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        torch.set_rng_state(state["torch_rng"])
+        history = json.loads(state["history_json"])
+    except (KeyError, RuntimeError, ValueError, TypeError) as exc:
+        raise CheckpointError(f"{out_dir / RESUME}: inconsistent training state ({type(exc).__name__})") from None
+    return int(state["epoch"]), history
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _run_epoch(model: ReidModel, optimizer: torch.optim.Optimizer, scheduler: Any, s: TrainSettings, epoch: int,
+               x_all: np.ndarray, labels: torch.Tensor, validation: tuple[PatchesLike, PatchesLike] | None,
+               identities: list[int], progress: bool, log: Callable[[str], None]) -> dict[str, Any]:
+    """One epoch of step (b) with fixed means, then step (a) for the next epoch, then validation."""
+    t0 = time.perf_counter()
+    gen = epoch_generator(s.seed, epoch)
+    batches = _batches(len(labels), s.batch_size, gen)
+    lr = float(optimizer.param_groups[0]["lr"])
+    model.train()
+    device = next(model.parameters()).device
+    total, seen = 0.0, 0
+    bar = tqdm(batches, desc=f"epoch {epoch + 1}/{s.epochs}", unit="batch", file=sys.stderr,
+               disable=not progress, leave=False)
+    for idx in bar:
+        x = augment_batch(patches_to_tensor(x_all[idx.numpy()]), gen, s.flip, s.jitter)  # on CPU: seeded draws
+        loss = model.loss(x.to(device), labels[idx].to(device))
+        if not torch.isfinite(loss):
+            raise ConfigError(f"training diverged at epoch {epoch + 1} (loss {float(loss)}); lower --lr")
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        total += loss.item() * len(idx)
+        seen += len(idx)
+        bar.set_postfix(loss=f"{total / seen:.4f}")
+    scheduler.step()
+    record: dict[str, Any] = {"epoch": epoch + 1, "loss": total / max(seen, 1), "lr": lr}
+    if s.model == "vmf":
+        record["mean_shift"] = _refresh_means(model, x_all, labels)
+    model.eval()
+    line = f"epoch {epoch + 1}/{s.epochs} loss {record['loss']:.4f}"
+    if validation is not None:
+        scores = evaluate_model(model, np.asarray(identities), validation[0], validation[1])
+        record.update(scores)
+        line += (f"  val mAP {format_percent(scores['mAP'])} Rank-1 {format_percent(scores['Rank-1'])}"
+                 f" Rank-20 {format_percent(scores['Rank-20'])} MeanDirection {format_percent(scores['MeanDirection'])}")
+    record["seconds"] = time.perf_counter() - t0
+    log(line + f"  ({record['seconds']:.1f} s)")
+    return record
