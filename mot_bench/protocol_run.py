@@ -75,7 +75,8 @@ class RunOutcome:
         """
         combined = dict(self.metrics.get("combined") or {})
         if self.metrics.get("fold_count", 0) == 1:
-            combined = {k: int(round(v)) if k in COUNT_KEYS or k == "GT" else v for k, v in combined.items()}
+            integral = set(COUNT_KEYS) | {"GT", "TP", "IDTP", "IDFP", "IDFN", "IDs", "frames"}
+            combined = {k: int(round(v)) if k in integral else v for k, v in combined.items()}
         return _finite(combined)
 
 
