@@ -7,8 +7,10 @@ submission order, so the output never depends on which worker was faster.
 """
 from __future__ import annotations
 
+import os
+import sys
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Sequence, TypeVar
 
 from mot_bench.data.sequence import Dataset
 from mot_bench.errors import ConfigError
@@ -17,11 +19,13 @@ from mot_bench.runner import CellResult, RunSpec, run_cell
 
 EXECUTORS = ("local", "ray")
 
+T = TypeVar("T")
+
 _datasets: dict[tuple[str, bool], Dataset] = {}
 
 
-def _dataset(spec: str, skip_bad: bool) -> Dataset:
-    """The dataset of ``spec``, loaded once per worker process."""
+def worker_dataset(spec: str, skip_bad: bool = False) -> Dataset:
+    """The dataset of ``spec``, loaded once per worker process (or inherited from :func:`share_dataset`)."""
     key = (spec, skip_bad)
     if key not in _datasets:
         from mot_bench.data.specs import load_dataset
@@ -30,8 +34,38 @@ def _dataset(spec: str, skip_bad: bool) -> Dataset:
     return _datasets[key]
 
 
+def share_dataset(dataset: Dataset, spec: str | None = None, skip_bad: bool = False) -> None:
+    """Make an already loaded dataset the one :func:`worker_dataset` returns (forked workers inherit it)."""
+    _datasets[(spec or dataset.spec, skip_bad)] = dataset
+
+
+def _limit_threads(threads: int) -> None:
+    """Pool initializer: N workers on C cores each get C // N torch / OpenMP threads, not C each."""
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
+
+
+def map_jobs(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1) -> Iterator[T]:
+    """``fn(*job)`` for every job, in a local process pool when ``workers > 1``; results in job order.
+
+    ``fn`` must be a module-level function and each job picklable. An exception in a job (a
+    :class:`~mot_bench.errors.MotBenchError` included) is raised here, as the sequential loop would.
+    """
+    if workers > 1 and len(jobs) > 1:
+        workers = min(workers, len(jobs))
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        with ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads, initargs=(threads,)) as pool:
+            futures = [pool.submit(fn, *job) for job in jobs]
+            for fut in futures:
+                yield fut.result()
+    else:
+        for job in jobs:
+            yield fn(*job)
+
+
 def run_cell_by_spec(dataset_spec: str, skip_bad: bool, cell: Cell, spec: RunSpec) -> CellResult:
-    return run_cell(_dataset(dataset_spec, skip_bad), cell, spec)
+    return run_cell(worker_dataset(dataset_spec, skip_bad), cell, spec)
 
 
 def run_cells(
@@ -52,11 +86,8 @@ def run_cells(
     if executor == "ray":
         yield from _run_ray(dataset_spec, skip_bad, cells, spec, workers, address)
     elif workers > 1 and len(cells) > 1:
-        _datasets[(dataset_spec, skip_bad)] = dataset  # forked workers inherit it, no reload
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_cell_by_spec, dataset_spec, skip_bad, cell, spec) for cell in cells]
-            for fut in futures:
-                yield fut.result()
+        share_dataset(dataset, dataset_spec, skip_bad)  # forked workers inherit it, no reload
+        yield from map_jobs(run_cell_by_spec, [(dataset_spec, skip_bad, cell, spec) for cell in cells], workers)
     else:
         for cell in cells:
             yield run_cell(dataset, cell, spec, on_frame=on_frame)

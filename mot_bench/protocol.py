@@ -33,18 +33,24 @@ def has_protocol(dataset: Dataset) -> bool:
 
 
 def fold_list(value: str | int | None, count: int, default: list[int] | None = None) -> list[int]:
-    """``--fold`` as a list: ``"all"``, one fold number in 0..count-1, or None (``default``, else fold 0)."""
+    """``--fold`` as a list: ``"all"``, fold numbers in 0..count-1 (``"2"`` or ``"0,2"``), or None (``default``)."""
     if value is None:
         return list(default) if default is not None else [0]
     if value == "all":
         return list(range(count))
-    try:
-        fold = int(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"--fold must be a fold number 0..{count - 1} or 'all', not {value!r}") from None
-    if not 0 <= fold < count:
-        raise ConfigError(f"--fold {fold} is out of range: valid folds are 0..{count - 1}")
-    return [fold]
+    folds: list[int] = []
+    for part in str(value).split(","):
+        try:
+            fold = int(part)
+        except (TypeError, ValueError):
+            raise ConfigError(f"--fold must be fold numbers 0..{count - 1} (e.g. 2 or 0,2) or 'all', "
+                              f"not {value!r}") from None
+        if not 0 <= fold < count:
+            raise ConfigError(f"--fold {fold} is out of range: valid folds are 0..{count - 1}")
+        if fold in folds:
+            raise ConfigError(f"--fold {value!r} names fold {fold} twice")
+        folds.append(fold)
+    return folds
 
 
 def parse_folds(value: str | int | None, dataset: Dataset, task: str = "tracking") -> list[int | None]:

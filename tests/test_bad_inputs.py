@@ -307,8 +307,9 @@ CASES = [
          "cannot be decoded (the header claims 30 frames): the video is truncated or corrupted"),
     # CLI arguments ------------------------------------------------------------------------------------------
     Case("fold-not-a-number", "run --fold", lambda t: _run(t, "synthetic:tiny", "--fold", "abc"),
-         "--fold must be a fold number 0..9 or 'all'"),
+         "--fold must be fold numbers 0..9 (e.g. 2 or 0,2) or 'all'"),
     Case("fold-negative", "run --fold", lambda t: _run(t, "synthetic:tiny", "--fold", "-1"), "out of range"),
+    Case("fold-twice", "run --fold", lambda t: _run(t, "synthetic:tiny", "--fold", "1,1"), "names fold 1 twice"),
     Case("param-without-equals", "run --param", lambda t: run_mot(t, "iou", "--param", "sigma_iou"),
          "expected NAME=VALUE"),
     Case("param-empty-name", "run --param", lambda t: run_mot(t, "iou", "--param", "=0.3"), "expected NAME=VALUE"),

@@ -99,6 +99,7 @@ def test_one_dataset_with_an_ood_protocol_model(cache, reid_model, tmp_path, cap
     (["--scorer", "knn", "--fold", "1"], "was trained on fold 0"),
     (["--scorer", "knn", "--fold", "9"], "--fold 9 is out of range"),
     (["--scorer", "knn", "--threshold", "nan"], "--threshold must be a finite number"),
+    (["--scorer", "knn", "--workers", "0"], "--workers must be >= 1"),
     (["--scorer", "knn", "--ood-data", "/nonexistent/cuhk03"], "OOD data folder does not exist"),
     (["--scorer", "knn", "--setting", "one-dataset", "--ood-data", "/tmp"], "--ood-data is for the two-dataset"),
 ])
@@ -147,3 +148,31 @@ def test_default_names_resolve_per_setting(cache):
         if not (folder / "model.pt").is_file():
             continue  # not committed in this checkout
         assert resolve_models(name, setting, [0], ds) == {0: folder}
+
+
+def test_workers_give_the_sequential_numbers(reid_model, tmp_path, capsys):
+    """Two folds scored in two processes equal the sequential run, scores and all; the embeddings come back."""
+    import shutil
+
+    from mot_bench.ood import evaluate as ood_evaluate
+
+    root = tmp_path / "two_folds"
+    shutil.copytree(reid_model, root / "fold0")
+    parts = fold_patches(load_dataset(TINY), 1, per_identity=3)
+    train_model(TrainSettings(epochs=1, batch_size=16, threads=1), parts.learning, root / "fold1",
+                extra_config={"dataset": TINY, "fold": 1, "per_identity": 3, "protocol_task": "reid"},
+                progress=False, log=lambda m: None)
+    ood_evaluate._EMBEDDINGS.clear()
+    parallel = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=2)
+    assert len(ood_evaluate._EMBEDDINGS) == 2  # the workers' embeddings are kept for the next scorer
+    ood_evaluate._EMBEDDINGS.clear()
+    sequential = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=1)
+    assert ood_evaluate.ood_json(parallel) == ood_evaluate.ood_json(sequential)
+    for k in (0, 1):
+        np.testing.assert_array_equal(parallel["_scores"][k][0], sequential["_scores"][k][0])
+    cached = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=2)  # from the kept embeddings
+    assert ood_evaluate.ood_json(cached) == ood_evaluate.ood_json(sequential)
+    cli = run_json(["ood", "--scorer", "energy", "--model", str(root), "--dataset", TINY, "--fold", "0,1",
+                    "--workers", "2"], capsys)
+    assert cli == run_json(["ood", "--scorer", "energy", "--model", str(root), "--dataset", TINY, "--fold", "0,1"],
+                           capsys)

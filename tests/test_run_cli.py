@@ -180,6 +180,19 @@ def test_help_texts():
     assert Path(sys.executable).exists()
 
 
+def test_cli_help_and_list_do_not_import_torch():
+    """torch costs seconds to import: the parser (every sub-command's defaults) and ``list`` stay without it."""
+    code = ("import sys, contextlib, io\n"
+            "from mot_bench.cli import build_parser, main\n"
+            "build_parser()\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    assert main(['list']) == 0\n"
+            "print(sorted(m for m in sys.modules if m == 'torch' or m.startswith('torch.')))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("tracker", ["sort", "bytetrack", "viou"])
 def test_every_baseline_on_real_mot_files(mot15_root, tmp_path, capsys, tracker):
     """det.txt detections on the real MOT15 sequences; V-IOU plays only PETS09-S2L1 (the one with a video)."""

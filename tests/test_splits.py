@@ -259,3 +259,15 @@ def test_synthetic_tiny_splits_and_patch_masks(tmp_path: Path) -> None:
     in_ood = ood.mask(patches.pids, patches.day, "ood")
     assert set(patches.pids[in_ood].tolist()) <= set(ood.ood_identities)
     assert not set(patches.pids[ood.mask(patches.pids, patches.day, "learning")].tolist()) & set(ood.ood_identities)
+
+
+def test_fold_list_accepts_one_fold_lists_and_all():
+    from mot_bench.errors import ConfigError
+    from mot_bench.protocol import fold_list
+
+    assert fold_list(None, 5, [3]) == [3] and fold_list(None, 5) == [0]
+    assert fold_list("all", 4) == [0, 1, 2, 3] and fold_list("2", 5) == [2] and fold_list(4, 5) == [4]
+    assert fold_list("3,0", 5) == [3, 0]  # the order given
+    for bad, message in (("0,5", "out of range"), ("1,x", "fold numbers 0..4"), ("2,2", "twice"), ("", "fold numbers")):
+        with pytest.raises(ConfigError, match=message):
+            fold_list(bad, 5)

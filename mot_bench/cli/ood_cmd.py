@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="two-dataset: OOD = a second acquisition; one-dataset: 30%% of the identities held out "
                    "(default two-dataset)")
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
-    p.add_argument("--fold", default=None, metavar="K|all", help="fold number or 'all' (default 0)")
+    p.add_argument("--fold", default=None, metavar="K|all", help="fold number(s), e.g. 2 or 0,2, or 'all' (default 0)")
     p.add_argument("--ood-data", default=None, metavar="DIR",
                    help="two-dataset OOD patches: a CUHK03-NP folder (default: the dataset's second acquisition)")
     p.add_argument("--threshold", type=float, default=None, metavar="T",
@@ -47,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
     p.add_argument("--plot", metavar="DIR", default=None, help="write DIR/ood_pr.png and DIR/ood_confusion.png")
     p.add_argument("--out", metavar="DIR", default=None, help="write DIR/config.json + DIR/ood.json (for mot-bench report)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="embed and score folds in N local processes (default 1; the numbers equal a sequential run)")
     p.add_argument("--json", action="store_true", help="print the ood.json dict (keys AUC-PR, AUROC, AUPR-OUT, FPR95)")
     p.set_defaults(func=main)
 
@@ -72,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
     if args.per_identity is not None and args.per_identity < 1:
         raise ConfigError(f"--per-identity must be >= 1, got {args.per_identity}")
     out = evaluate(args.scorer, args.dataset, args.model, args.setting, args.fold, args.param, args.ood_data,
-                   args.threshold, args.per_identity, args.device)
+                   args.threshold, args.per_identity, args.device, args.workers)
     result = ood_json(out)
     written: list[Path] = []
     if args.out:

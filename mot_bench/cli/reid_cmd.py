@@ -34,10 +34,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="checkpoint folder, folder of fold<K>/ checkpoints, or a committed default (default vmf)")
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
     p.add_argument("--fold", default=None, metavar="K|all",
-                   help="fold number or 'all' (default: the checkpoint's own fold, or all for per-fold checkpoints)")
+                   help="fold number(s), e.g. 2 or 0,2, or 'all' (default: the checkpoint's own fold, or all for per-fold checkpoints)")
     p.add_argument("--per-identity", type=int, default=None, metavar="N",
                    help="patches per identity and video (default: as in training)")
     p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="score folds in N local processes (default 1; the numbers equal a sequential run)")
     p.add_argument("--json", action="store_true", help="print JSON (keys mAP, Rank-1, Rank-20, MeanDirection)")
     p.add_argument("--plot", metavar="DIR", default=None,
                    help="also draw the embeddings of 7 query identities (3-D; PCA when D > 3) as DIR/embedding_fold<K>.png")
@@ -68,15 +70,39 @@ def _parse_folds(text: str | None, count: int, default: list[int]) -> list[int]:
     return fold_list(text, count, default)
 
 
-def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | None = None,
-                   per_identity: int | None = None, device: str = "cpu") -> dict[str, Any]:
-    """Score ``ref`` on the requested folds of a dataset (spec or loaded); the dict ``reid --json`` prints."""
-    from mot_bench.data.specs import load_dataset
-    from mot_bench.data.splits import fold_count
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+def score_fold(dataset_spec: str, fold: int, checkpoint: Path, per_identity: int | None, device: str) -> dict[str, Any]:
+    """One fold's scores (one job of ``--workers``); ``_embeddings`` keeps the query embeddings for ``--plot``."""
+    from mot_bench.executors import worker_dataset
     from mot_bench.reid.data import DEFAULT_PER_IDENTITY, fold_patches
     from mot_bench.reid.embed import load_encoder
-    from mot_bench.reid.evaluate import METRIC_KEYS, same_day_scores, score_embeddings, summarise_folds
+    from mot_bench.reid.evaluate import same_day_scores, score_embeddings
+
+    dataset = worker_dataset(dataset_spec)
+    encoder = load_encoder(checkpoint, device=device)
+    n = per_identity or encoder.config.get("per_identity") or DEFAULT_PER_IDENTITY
+    parts = fold_patches(dataset, fold, per_identity=n)
+    if len(parts.gallery) == 0:
+        raise ConfigError(f"re-ID fold {fold} of {dataset.spec!r} has an empty gallery")
+    g, q = encoder.embed(parts.gallery.patches), encoder.embed(parts.query.patches)
+    means = encoder.mean_directions
+    scores = score_embeddings(g, parts.gallery.pids, parts.gallery.cams, q, parts.query.pids, parts.query.cams,
+                              means, encoder.identities if means is not None else None)
+    scores["same_day"] = same_day_scores(q, parts.query.pids, parts.query.cams)
+    return {"fold": fold, "checkpoint": str(checkpoint), "model": encoder.kind, **scores,
+            "_embeddings": (q, parts.query.pids)}
+
+
+def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | None = None,
+                   per_identity: int | None = None, device: str = "cpu", workers: int = 1) -> dict[str, Any]:
+    """Score ``ref`` on the requested folds of a dataset (spec or loaded); the dict ``reid --json`` prints.
+
+    ``workers > 1`` scores folds in a local process pool; the numbers equal the sequential ones.
+    """
+    from mot_bench.data.specs import load_dataset
+    from mot_bench.data.splits import fold_count
+    from mot_bench.executors import map_jobs, share_dataset
+    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+    from mot_bench.reid.evaluate import METRIC_KEYS, summarise_folds
 
     dataset = load_dataset(dataset_spec) if isinstance(dataset_spec, str) else dataset_spec
     count = fold_count("reid", dataset=dataset)
@@ -102,20 +128,9 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
             raise ConfigError(f"{path} was trained on fold {own} of {dataset.spec}; fold {leaks[0]}'s gallery/query "
                               "overlap its training data (pass a folder of fold<K>/ checkpoints for several folds)")
         paths = {k: path for k in folds}
-    results = []
-    for k in folds:
-        encoder = load_encoder(paths[k], device=device)
-        n = per_identity or encoder.config.get("per_identity") or DEFAULT_PER_IDENTITY
-        parts = fold_patches(dataset, k, per_identity=n)
-        if len(parts.gallery) == 0:
-            raise ConfigError(f"re-ID fold {k} of {dataset.spec!r} has an empty gallery")
-        g, q = encoder.embed(parts.gallery.patches), encoder.embed(parts.query.patches)
-        means = encoder.mean_directions
-        scores = score_embeddings(g, parts.gallery.pids, parts.gallery.cams, q, parts.query.pids, parts.query.cams,
-                                  means, encoder.identities if means is not None else None)
-        scores["same_day"] = same_day_scores(q, parts.query.pids, parts.query.cams)
-        results.append({"fold": k, "checkpoint": str(paths[k]), "model": encoder.kind, **scores,
-                        "_embeddings": (q, parts.query.pids, encoder)})
+    share_dataset(dataset)
+    jobs = [(dataset.spec, k, paths[k], per_identity, device) for k in folds]
+    results = list(map_jobs(score_fold, jobs, workers))
     summary = summarise_folds(results)
     out: dict[str, Any] = {"dataset": dataset.spec, "model": ref, "folds": [
         {key: value for key, value in r.items() if not key.startswith("_")} for r in results]}
@@ -168,13 +183,17 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-identity must be >= 1, got {args.per_identity}")
     if args.figures:
         return figures(args)
-    out = evaluate_folds(args.model, args.dataset, args.fold, args.per_identity, args.device)
+    if args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    out = evaluate_folds(args.model, args.dataset, args.fold, args.per_identity, args.device, args.workers)
     results = out.pop("_results")
     if args.plot:
+        from mot_bench.reid.embed import load_encoder
         from mot_bench.reid.plots import plot_query_embeddings
 
         for r in results:
-            q, pids, encoder = r["_embeddings"]
+            q, pids = r["_embeddings"]
+            encoder = load_encoder(Path(r["checkpoint"]), device=args.device)
             path = Path(args.plot) / f"embedding_fold{r['fold']}.png"
             plot_query_embeddings(q, pids, encoder, path, title=f"{r['model']} fold {r['fold']} on {out['dataset']}")
             if not args.json:

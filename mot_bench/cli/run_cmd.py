@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tracker", required=True, help="registered tracker name (see 'mot-bench list') or module:Class")
     p.add_argument("--dataset", default="synthetic", help="dataset spec (default: synthetic, the embedded benchmark)")
     p.add_argument("--split", default="test", help="learning | validation | test | all (default: test)")
-    p.add_argument("--fold", default=None, help="fold number or 'all' (protocol datasets; default 0)")
+    p.add_argument("--fold", default=None, help="fold number(s), e.g. 2 or 0,2, or 'all' (protocol datasets; default 0)")
     p.add_argument("--detector", default=None,
                    help="detection source (default: file when the dataset ships detections, else oracle)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="tracker hyper-parameter")

@@ -19,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
     p.add_argument("--task", choices=TASKS, default="tracking", help="which folds (default tracking)")
-    p.add_argument("--fold", default="all", metavar="K|all", help="one fold number or 'all' (default)")
+    p.add_argument("--fold", default="all", metavar="K|all", help="fold number(s), e.g. 2 or 0,2, or 'all' (default)")
     p.add_argument("--protocol", choices=sorted(PROTOCOLS), default=DEFAULT_PROTOCOL, help="split protocol version")
     p.add_argument("--skip-bad", action="store_true", help="skip unreadable sequences instead of failing")
     p.add_argument("--json", action="store_true", help="print JSON")

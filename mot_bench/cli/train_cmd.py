@@ -19,10 +19,9 @@ from mot_bench.errors import ConfigError
 def register(sub: argparse._SubParsersAction) -> None:
     from mot_bench.data.specs import DEFAULT_DATASET
     from mot_bench.reid.data import DEFAULT_PER_IDENTITY
-    from mot_bench.reid.models import BACKBONES
-    from mot_bench.reid.train import DEFAULT_SCHEDULES
+    from mot_bench.reid import defaults
 
-    small, wrn = DEFAULT_SCHEDULES["small"], DEFAULT_SCHEDULES["wrn50_2"]
+    small, wrn = defaults.DEFAULT_SCHEDULES["small"], defaults.DEFAULT_SCHEDULES["wrn50_2"]
     p = sub.add_parser(
         "train",
         help="train a re-ID encoder (vMF or ArcFace) on a re-ID fold",
@@ -40,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default); tracking: learn on the tracking fold's learning videos, for a tracker's encoder "
                         "(no re-ID validation); ood: like reid but on the in-distribution identities of the fold's "
                         "70/30 OOD split only (thesis 6.2.2)")
-    p.add_argument("--backbone", choices=BACKBONES, default="small", help="encoder backbone (default small)")
+    p.add_argument("--backbone", choices=defaults.BACKBONES, default="small", help="encoder backbone (default small)")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="epochs (default: the backbone's schedule)")
     p.add_argument("--batch-size", type=int, default=64, metavar="B", help="batch size (default 64)")
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate (default: the backbone's schedule)")
@@ -57,23 +56,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--per-identity", type=int, default=DEFAULT_PER_IDENTITY, metavar="N",
                    help=f"patches per identity and video, evenly spaced (default {DEFAULT_PER_IDENTITY})")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/train/<model>-<backbone>-fold<K>)")
-    from mot_bench.reid import vos as vos_lib
-
     p.add_argument("--vos", action="store_true",
                    help="also train the VOS uncertainty head on virtual outliers (thesis 6.1, algorithm 2; --model vmf only)")
-    p.add_argument("--vos-queue", type=int, default=vos_lib.DEFAULT_QUEUE, metavar="N",
-                   help=f"embeddings kept per identity for its Gaussian (default {vos_lib.DEFAULT_QUEUE}; at most the "
+    p.add_argument("--vos-queue", type=int, default=defaults.VOS_QUEUE, metavar="N",
+                   help=f"embeddings kept per identity for its Gaussian (default {defaults.VOS_QUEUE}; at most the "
                         "identity's number of training patches)")
-    p.add_argument("--vos-samples", type=int, default=vos_lib.DEFAULT_SAMPLES, metavar="N",
-                   help=f"candidate outliers drawn per identity and iteration (default {vos_lib.DEFAULT_SAMPLES})")
+    p.add_argument("--vos-samples", type=int, default=defaults.VOS_SAMPLES, metavar="N",
+                   help=f"candidate outliers drawn per identity and iteration (default {defaults.VOS_SAMPLES})")
     p.add_argument("--vos-epsilon", type=float, default=None, metavar="E",
                    help="fraction of the candidates kept, the least likely (eq. 12; at least one per identity); default "
-                        f"{vos_lib.DEFAULT_EPSILON_TWO_DATASETS:g} with --protocol reid (thesis, two-dataset setting) and "
-                        f"{vos_lib.DEFAULT_EPSILON_ONE_DATASET:g} with --protocol ood (one-dataset setting)")
-    p.add_argument("--vos-gamma", type=float, default=vos_lib.DEFAULT_GAMMA, metavar="G",
-                   help=f"weight of the novelty loss in eq. 16 (default {vos_lib.DEFAULT_GAMMA:g})")
-    p.add_argument("--vos-warmup", type=int, default=vos_lib.DEFAULT_WARMUP, metavar="N",
-                   help=f"epochs before outlier synthesis starts, which also waits for full queues (default {vos_lib.DEFAULT_WARMUP})")
+                        f"{defaults.VOS_EPSILON_TWO_DATASETS:g} with --protocol reid (thesis, two-dataset setting) and "
+                        f"{defaults.VOS_EPSILON_ONE_DATASET:g} with --protocol ood (one-dataset setting)")
+    p.add_argument("--vos-gamma", type=float, default=defaults.VOS_GAMMA, metavar="G",
+                   help=f"weight of the novelty loss in eq. 16 (default {defaults.VOS_GAMMA:g})")
+    p.add_argument("--vos-warmup", type=int, default=defaults.VOS_WARMUP, metavar="N",
+                   help=f"epochs before outlier synthesis starts, which also waits for full queues (default {defaults.VOS_WARMUP})")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out from its last epoch")
     p.add_argument("--no-validation", action="store_true", help="skip the per-epoch gallery/query scoring")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (epoch lines are still printed)")
@@ -107,7 +104,7 @@ def canonical_command(args: argparse.Namespace, settings: Any, out: Path) -> str
 
 def _vos_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The VOS fields of TrainSettings; --vos-epsilon defaults by protocol (thesis: 1e-4 two datasets, 1e-3 one)."""
-    from mot_bench.reid import vos as vos_lib
+    from mot_bench.reid import defaults
 
     if not getattr(args, "vos", False):
         return {}
@@ -115,7 +112,7 @@ def _vos_settings(args: argparse.Namespace) -> dict[str, Any]:
         raise ConfigError(f"--vos needs --model vmf (VOS is built on the vMF head), got --model {args.model}")
     eps = args.vos_epsilon
     if eps is None:
-        eps = vos_lib.DEFAULT_EPSILON_ONE_DATASET if args.protocol == "ood" else vos_lib.DEFAULT_EPSILON_TWO_DATASETS
+        eps = defaults.VOS_EPSILON_ONE_DATASET if args.protocol == "ood" else defaults.VOS_EPSILON_TWO_DATASETS
     return {"vos": True, "vos_queue": args.vos_queue, "vos_samples": args.vos_samples, "vos_epsilon": eps,
             "vos_gamma": args.vos_gamma, "vos_warmup": args.vos_warmup}
 

@@ -27,16 +27,15 @@ PATCH_SOURCES = ("gt", "detector")
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The SimCLR-only options of ``mot-bench train``."""
     from mot_bench.reid.detected import DEFAULT_EVERY
-    from mot_bench.reid.simclr import DEFAULT_TEMPERATURE, SimCLRSettings
+    from mot_bench.reid import defaults
 
-    d = SimCLRSettings()
     g = p.add_argument_group("SimCLR (--model simclr)")
-    g.add_argument("--temperature", type=float, default=DEFAULT_TEMPERATURE, metavar="T",
-                   help=f"NT-Xent temperature (default {DEFAULT_TEMPERATURE:g}, SimCLR's CIFAR-10 setting; ImageNet used 0.1)")
-    g.add_argument("--crop-min-scale", type=float, default=d.crop_min_scale, metavar="A",
-                   help=f"smallest random-crop area, as a fraction of the patch (default {d.crop_min_scale:g}; SimCLR 0.08)")
-    g.add_argument("--color-strength", type=float, default=d.color_strength, metavar="S",
-                   help=f"colour-jitter strength s (default {d.color_strength:g}; SimCLR 0.5 CIFAR, 1.0 ImageNet)")
+    g.add_argument("--temperature", type=float, default=defaults.SIMCLR_TEMPERATURE, metavar="T",
+                   help=f"NT-Xent temperature (default {defaults.SIMCLR_TEMPERATURE:g}, SimCLR's CIFAR-10 setting; ImageNet used 0.1)")
+    g.add_argument("--crop-min-scale", type=float, default=defaults.SIMCLR_CROP_MIN_SCALE, metavar="A",
+                   help=f"smallest random-crop area, as a fraction of the patch (default {defaults.SIMCLR_CROP_MIN_SCALE:g}; SimCLR 0.08)")
+    g.add_argument("--color-strength", type=float, default=defaults.SIMCLR_COLOR_STRENGTH, metavar="S",
+                   help=f"colour-jitter strength s (default {defaults.SIMCLR_COLOR_STRENGTH:g}; SimCLR 0.5 CIFAR, 1.0 ImageNet)")
     g.add_argument("--no-blur", action="store_true", help="no random Gaussian blur (SimCLR drops it for CIFAR)")
     g.add_argument("--patch-source", choices=PATCH_SOURCES, default=None,
                    help="gt: the fold's GT crops without labels (default when the dataset has GT); detector: crops of "

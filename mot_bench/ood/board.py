@@ -18,15 +18,14 @@ from mot_bench.leaderboard import TaskResult, register_task
 ROW_KEYS = ("AUC-PR", "AUROC", "AUPR-OUT", "FPR95", "n_id", "n_ood")
 
 
-
 def run_ood(decl: dict[str, Any], benchmark: str, folds: Any, workers: int) -> TaskResult:
-    """Score the declared scorer/model on ``folds``; ``workers`` is unused (one fold is one job)."""
+    """Score the declared scorer/model on ``folds``, ``workers`` folds at a time."""
     from mot_bench.ood.evaluate import DEFAULT_MODEL, evaluate
     from mot_bench.reid.checkpoint import resolve_checkpoint_dir
 
     out = evaluate(str(decl["scorer"]), benchmark, str(decl.get("model", DEFAULT_MODEL)),
                    str(decl.get("setting", "two-dataset")), str(folds), list(decl.get("params", [])),
-                   decl.get("ood_data"), decl.get("threshold"), decl.get("per_identity"))
+                   decl.get("ood_data"), decl.get("threshold"), decl.get("per_identity"), workers=workers)
     per_fold = {}
     for key, row in out["folds"].items():
         values = {k: row[k] for k in ROW_KEYS}

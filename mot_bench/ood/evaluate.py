@@ -114,18 +114,19 @@ def embed_fold(encoder: Any, data: OODData) -> FoldEmbeddings:
 
 #: embeddings of recent (checkpoint, fold data) pairs: the leaderboard scores six scorers on the same embeddings
 _EMBEDDINGS: dict[tuple, FoldEmbeddings] = {}
-_EMBEDDINGS_KEPT = 4
+_EMBEDDINGS_KEPT = 10  # five folds x two settings
 
 
-def _cached_embeddings(encoder: Any, checkpoint: Path, data: OODData) -> FoldEmbeddings:
+def _embedding_key(checkpoint: Path, data: OODData) -> tuple:
     weights = Path(checkpoint) / "model.pt" if Path(checkpoint).is_dir() else Path(checkpoint)
     stat = weights.stat()
-    key = (str(weights.resolve()), stat.st_mtime_ns, stat.st_size, data.fingerprint())
-    if key not in _EMBEDDINGS:
-        while len(_EMBEDDINGS) >= _EMBEDDINGS_KEPT:
-            _EMBEDDINGS.pop(next(iter(_EMBEDDINGS)))
-        _EMBEDDINGS[key] = embed_fold(encoder, data)
-    return _EMBEDDINGS[key]
+    return (str(weights.resolve()), stat.st_mtime_ns, stat.st_size, data.fingerprint())
+
+
+def _remember(key: tuple, emb: FoldEmbeddings) -> None:
+    while len(_EMBEDDINGS) >= _EMBEDDINGS_KEPT:
+        _EMBEDDINGS.pop(next(iter(_EMBEDDINGS)))
+    _EMBEDDINGS[key] = emb
 
 
 def score_embeddings(scorer_name: str, params: list[str] | None, encoder: Any, emb: FoldEmbeddings,
@@ -146,14 +147,37 @@ def _mean_std(values: list[float]) -> tuple[float, float]:
     return mu, (sd if math.isfinite(sd) else 0.0)
 
 
+def score_fold(scorer: str, params: list[str] | None, checkpoint: Path, data: OODData, threshold: float | None,
+               device: str, emb: FoldEmbeddings | None) -> tuple[dict[str, Any], np.ndarray, np.ndarray, FoldEmbeddings]:
+    """One fold (one job of ``--workers``): embed unless ``emb`` is given, fit, score; returns the embeddings too."""
+    from mot_bench.reid.embed import load_encoder
+
+    encoder = load_encoder(checkpoint, device=device)
+    # what the model lacks fails now, not after embedding every patch of the fold
+    probe = OODContext(np.zeros((len(data.fit), encoder.embedding_dim)), data.fit.pids, encoder, str(checkpoint))
+    check_requirements(build_scorer(scorer, params)[0], scorer, probe)
+    if emb is None:
+        emb = embed_fold(encoder, data)
+    row, scores, is_id = score_embeddings(scorer, params, encoder, emb, threshold, str(checkpoint))
+    kind = f"{encoder.kind}+vos" if getattr(encoder, "has_vos", False) else encoder.kind
+    row.update(checkpoint=str(checkpoint), model=kind, ood_source=data.ood_source, fit_patches=len(data.fit))
+    return row, scores, is_id, emb
+
+
 def evaluate(scorer: str, dataset_spec: "str | Dataset", model: str = DEFAULT_MODEL, setting: str = "two-dataset",
              fold_text: str | None = None, params: list[str] | None = None, ood_data: str | None = None,
-             threshold: float | None = None, per_identity: int | None = None, device: str = "cpu") -> dict[str, Any]:
-    """Every requested fold; returns the ood.json dict plus means/std and private ``_scores`` for plots."""
+             threshold: float | None = None, per_identity: int | None = None, device: str = "cpu",
+             workers: int = 1) -> dict[str, Any]:
+    """Every requested fold; returns the ood.json dict plus means/std and private ``_scores`` for plots.
+
+    ``workers > 1`` embeds and scores folds in a local process pool (the numbers equal the sequential ones);
+    embeddings already made in this process for the same checkpoint and patches are reused, not redone.
+    """
     from mot_bench.data.specs import load_dataset
     from mot_bench.data.splits import fold_count
+    from mot_bench.executors import map_jobs
     from mot_bench.protocol import fold_list
-    from mot_bench.reid.embed import load_encoder
+    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
 
     if setting not in SETTINGS:
         raise ConfigError(f"--setting {setting!r}: expected one of {', '.join(SETTINGS)}")
@@ -162,24 +186,23 @@ def evaluate(scorer: str, dataset_spec: "str | Dataset", model: str = DEFAULT_MO
                           "identities of the dataset itself")
     if threshold is not None and not math.isfinite(threshold):
         raise ConfigError(f"--threshold must be a finite number, got {threshold}")
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
     _, effective = build_scorer(scorer, params)  # bad names / parameters fail before any data is loaded
     dataset = load_dataset(dataset_spec) if isinstance(dataset_spec, str) else dataset_spec
     folds = fold_list(fold_text, fold_count("ood" if setting == "one-dataset" else "reid", dataset=dataset), [0])
     paths = resolve_models(model, setting, folds, dataset)
     ood_patches = load_ood_folder(ood_source(dataset, ood_data)) if setting == "two-dataset" else None
+    jobs, keys = [], []
+    for k in folds:
+        n = per_identity or read_config(resolve_checkpoint_dir(paths[k])).get("per_identity")
+        data = fold_data(dataset, k, setting, ood_data, n, ood_patches)
+        keys.append(_embedding_key(paths[k], data))
+        jobs.append((scorer, params, paths[k], data, threshold, device, _EMBEDDINGS.get(keys[-1])))
     rows: dict[str, dict[str, Any]] = {}
     raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for k in folds:
-        encoder = load_encoder(paths[k], device=device)
-        n = per_identity or encoder.config.get("per_identity")
-        data = fold_data(dataset, k, setting, ood_data, n, ood_patches)
-        # what the model lacks fails now, not after embedding every patch of the fold
-        probe = OODContext(np.zeros((len(data.fit), encoder.embedding_dim)), data.fit.pids, encoder, str(paths[k]))
-        check_requirements(build_scorer(scorer, params)[0], scorer, probe)
-        row, scores, is_id = score_embeddings(scorer, params, encoder, _cached_embeddings(encoder, paths[k], data),
-                                              threshold, str(paths[k]))
-        kind = f"{encoder.kind}+vos" if getattr(encoder, "has_vos", False) else encoder.kind
-        row.update(checkpoint=str(paths[k]), model=kind, ood_source=data.ood_source, fit_patches=len(data.fit))
+    for k, key, (row, scores, is_id, emb) in zip(folds, keys, map_jobs(score_fold, jobs, workers)):
+        _remember(key, emb)
         rows[str(k)] = row
         raw[k] = (scores, is_id)
     out: dict[str, Any] = {"method": scorer, "scorer": scorer, "params": effective, "model": model,

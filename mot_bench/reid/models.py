@@ -17,10 +17,10 @@ import torch.nn.functional as F
 from torch import nn
 
 from mot_bench.errors import ConfigError
+from mot_bench.reid.defaults import BACKBONES
 
 PATCH_HEIGHT = 64
 PATCH_WIDTH = 48
-BACKBONES = ("small", "wrn50_2")
 
 
 def patches_to_tensor(patches: np.ndarray) -> torch.Tensor:

@@ -36,13 +36,13 @@ from torch import nn
 from tqdm import tqdm
 
 from mot_bench.errors import ConfigError
-from mot_bench.reid.models import BACKBONES, PatchEncoder, patches_to_tensor
+from mot_bench.reid.defaults import BACKBONES, SIMCLR_COLOR_STRENGTH, SIMCLR_CROP_MIN_SCALE
+from mot_bench.reid.defaults import SIMCLR_SCHEDULE as DEFAULT_SCHEDULE
+from mot_bench.reid.defaults import SIMCLR_TEMPERATURE as DEFAULT_TEMPERATURE
+from mot_bench.reid.models import PatchEncoder, patches_to_tensor
 
 KIND = "simclr"
 NO_IDENTITIES = "simclr encoder has no identities (it was trained without labels)"
-DEFAULT_TEMPERATURE = 0.5
-# Adam; lr x lr_gamma every lr_step epochs. Chosen like the supervised `small` schedule (not tuned on validation).
-DEFAULT_SCHEDULE: dict[str, Any] = {"epochs": 12, "lr": 1e-3, "lr_step": 4, "lr_gamma": 0.5}
 
 # SimCLR's fixed probabilities and ranges (paper appendix A).
 FLIP_P = 0.5
@@ -61,8 +61,8 @@ _YIQ_TO_RGB = torch.linalg.inv(_RGB_TO_YIQ)
 class AugmentSettings:
     """The tunable strengths (the probabilities are SimCLR's, module constants)."""
 
-    crop_min_scale: float = 0.2
-    color_strength: float = 0.5
+    crop_min_scale: float = SIMCLR_CROP_MIN_SCALE
+    color_strength: float = SIMCLR_COLOR_STRENGTH
     blur: bool = True
 
     def check(self) -> "AugmentSettings":
@@ -248,8 +248,8 @@ class SimCLRSettings:
     projection_dim: int = 128
     projection_hidden: int = 256
     temperature: float = DEFAULT_TEMPERATURE
-    crop_min_scale: float = 0.2
-    color_strength: float = 0.5
+    crop_min_scale: float = SIMCLR_CROP_MIN_SCALE
+    color_strength: float = SIMCLR_COLOR_STRENGTH
     blur: bool = True
     epochs: int | None = None
     batch_size: int = 128

@@ -46,13 +46,10 @@ from mot_bench.reid.checkpoint import (
 from mot_bench.reid.embed import embed_patches, resolve_device
 from mot_bench.reid.evaluate import PatchesLike, evaluate_model, format_percent
 from mot_bench.reid.losses import MODEL_KINDS, estimate_mean_directions
-from mot_bench.reid.models import BACKBONES, ReidModel, patches_to_tensor
+from mot_bench.reid.defaults import BACKBONES, DEFAULT_SCHEDULES
+from mot_bench.reid.models import ReidModel, patches_to_tensor
 from mot_bench.reid import vos as vos_lib
 
-DEFAULT_SCHEDULES: dict[str, dict[str, Any]] = {
-    "small": {"epochs": 12, "lr": 1e-3, "lr_step": 4, "lr_gamma": 0.5},
-    "wrn50_2": {"epochs": 50, "lr": 0.2, "lr_step": 25, "lr_gamma": 0.5},  # thesis 6.2.1.3
-}
 # Settings that must agree between an interrupted run and its --resume (epochs may grow).
 _RESUME_KEYS = ("model", "backbone", "embedding_dim", "kappa", "arcface_scale", "arcface_margin", "batch_size",
                 "lr", "lr_step", "lr_gamma", "weight_decay", "seed", "flip", "jitter", "identities", "dataset", "fold",

@@ -53,15 +53,16 @@ import torch.nn.functional as F
 from torch import nn
 
 from mot_bench.errors import ConfigError
-
-DEFAULT_QUEUE = 500  # thesis 6.2.1.3
-DEFAULT_SAMPLES = 1000  # thesis 6.2.1.3
-DEFAULT_EPSILON_TWO_DATASETS = 1e-4  # thesis 6.2.1.3 (ID P-DESTRE vs OOD CUHK03): the re-ID protocol
-DEFAULT_EPSILON_ONE_DATASET = 1e-3  # thesis 6.2.2 (one dataset split 70/30 by identity): the ood protocol
-DEFAULT_GAMMA = 0.1  # eq. 16, thesis 6.2.1.3
-DEFAULT_WARMUP = 5  # epochs without synthesis: ~40 % of the 12-epoch schedule, as VOS (40 of 100 epochs)
-DEFAULT_HEAD_LR_FACTOR = 10.0  # the logistic layer's learning rate relative to the encoder's (see above)
-DEFAULT_RIDGE = 1e-4  # added to the shared covariance's diagonal (VOS reference code)
+from mot_bench.reid.defaults import (  # defined torch-free, for the CLI's --help
+    VOS_EPSILON_ONE_DATASET as DEFAULT_EPSILON_ONE_DATASET,
+    VOS_EPSILON_TWO_DATASETS as DEFAULT_EPSILON_TWO_DATASETS,
+    VOS_GAMMA as DEFAULT_GAMMA,
+    VOS_HEAD_LR_FACTOR as DEFAULT_HEAD_LR_FACTOR,
+    VOS_QUEUE as DEFAULT_QUEUE,
+    VOS_RIDGE as DEFAULT_RIDGE,
+    VOS_SAMPLES as DEFAULT_SAMPLES,
+    VOS_WARMUP as DEFAULT_WARMUP,
+)
 
 
 def kept_per_identity(epsilon: float, samples: int) -> int:
