@@ -181,6 +181,8 @@ class TrackingEnv(gym.Env):
         self._width, self._height = width, height
         self._box_low = np.array([-width, -height, 0, 0], dtype=np.float64)
         self._box_high = np.array([2 * width, 2 * height, 2 * width, 2 * height], dtype=np.float64)
+        tiny = np.finfo(np.float64).smallest_subnormal
+        self._box_low_open = np.array([-width, -height, tiny, tiny], dtype=np.float64)  # w, h > 0 as >=
 
         obs: dict[str, spaces.Space] = {}
         if self.with_frames:
@@ -299,6 +301,10 @@ class TrackingEnv(gym.Env):
 
     def _check_boxes(self, boxes: Any, where: str, n: int) -> np.ndarray:
         arr = np.asarray(boxes)
+        if arr.dtype == np.float64 and arr.shape == (n, 4) and n:
+            # the common case, two passes: NaN fails both comparisons, and w, h >= the smallest float means > 0
+            if (arr >= self._box_low_open).all() and (arr <= self._box_high).all():
+                return arr
         if arr.size == 0 and n == 0:
             return np.zeros((0, 4), dtype=np.float64)
         if arr.dtype.kind not in "fiu":
@@ -322,6 +328,9 @@ class TrackingEnv(gym.Env):
     @staticmethod
     def _check_ids(ids: Any, where: str) -> np.ndarray:
         arr = np.asarray(ids)
+        if arr.dtype == np.int64 and arr.ndim == 1 and arr.size:  # the common case: two reductions
+            if arr.min() >= 1 and arr.max() <= MAX_TRACK_ID:
+                return arr
         if arr.size == 0:
             return np.zeros(0, dtype=np.int64)
         if arr.dtype.kind not in "iu":
@@ -431,12 +440,13 @@ class TrackingEnv(gym.Env):
         ids, boxes, rev, labels = self._parse_action(action)
         self._check_id_reuse(ids)
         t = self._t
-        self._result[t] = {int(i): b for i, b in zip(ids.tolist(), boxes)}
+        id_list = ids.tolist()
+        # rows of a copy: a tracker that later reuses its own array in place cannot change what was scored
+        self._result[t] = dict(zip(id_list, np.array(boxes, dtype=np.float64)))
         if labels is not None:
-            for i, identity, score in zip(ids.tolist(), labels[0].tolist(), labels[1].tolist()):
-                self._labels[(t, int(i))] = (int(identity), float(score))
-        for i in ids.tolist():
-            self._last_seen[i] = t
+            for i, identity, score in zip(id_list, labels[0].tolist(), labels[1].tolist()):
+                self._labels[(t, i)] = (int(identity), float(score))
+        self._last_seen.update(dict.fromkeys(id_list, t))
         if rev is not None and len(rev):
             self._apply_revisions(rev)
         reward = 0.0

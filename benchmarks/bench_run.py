@@ -1,0 +1,71 @@
+"""A whole ``mot-bench run`` of each bundled tracker on the embedded benchmark, its metric share, and ``--workers``.
+
+Run: ``python -m pytest benchmarks/bench_run.py``. Each case is the command a user types, in a fresh process
+(start-up, dataset load, every cell, result files), on fold 0 of ``synthetic`` (six test videos; the cache is
+built first, outside the timing). Ratios measured in the same run:
+
+- ``metrics_share`` - seconds to score the run's result files (:func:`~mot_bench.metrics.evaluate_sequence`
+  per video, what the environment does once at the end of an episode) over the run's wall time;
+- ``workers_speedup`` - the same run with ``--workers 1`` over ``--workers 2`` (V-IOU: it decodes / renders
+  frames, so cells dominate the run), numbers asserted equal.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mot_bench.data.mot import read_mot_results
+from mot_bench.data.specs import load_dataset
+from mot_bench.metrics import evaluate_sequence
+
+TRACKERS = ("iou", "viou", "sort", "bytetrack", "vmf")
+WORKERS_TRACKER = "viou"
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    return load_dataset("synthetic")  # builds the cache once, outside every timing
+
+
+def run_command(tracker: str, out: Path, workers: int = 1) -> float:
+    """Wall seconds of ``mot-bench run --tracker TRACKER --output OUT`` in a fresh interpreter."""
+    cmd = [sys.executable, "-m", "mot_bench", "run", "--tracker", tracker, "--output", str(out), "--json",
+           "--workers", str(workers)]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return seconds
+
+
+def scoring_seconds(dataset, out: Path) -> float:
+    """Seconds to score every result file of a finished run against its GT."""
+    work = [(dataset[p.stem].gt, read_mot_results(p)) for p in sorted((out / "fold0").glob("*.txt"))]
+    assert work, f"no result files in {out / 'fold0'}"
+    start = time.perf_counter()
+    for gt, tracks in work:
+        evaluate_sequence(gt, tracks)
+    return time.perf_counter() - start
+
+
+@pytest.mark.parametrize("tracker", TRACKERS)
+def test_whole_run(benchmark, dataset, tmp_path, tracker: str) -> None:
+    out = tmp_path / tracker
+    seconds = benchmark.pedantic(run_command, args=(tracker, out), rounds=1, iterations=1)
+    metrics = scoring_seconds(dataset, out)
+    benchmark.extra_info.update(run_s=seconds, metrics_s=metrics, metrics_share=metrics / seconds)
+
+
+def test_workers_speedup(benchmark, dataset, tmp_path) -> None:
+    sequential = run_command(WORKERS_TRACKER, tmp_path / "w1", workers=1)
+    parallel = benchmark.pedantic(run_command, args=(WORKERS_TRACKER, tmp_path / "w2", 2), rounds=1, iterations=1)
+    one = json.loads((tmp_path / "w1" / "metrics.json").read_text())
+    two = json.loads((tmp_path / "w2" / "metrics.json").read_text())
+    assert one["sequences"] == two["sequences"]  # same numbers, whatever the pool did
+    benchmark.extra_info.update(tracker=WORKERS_TRACKER, sequential_s=sequential, parallel_s=parallel,
+                                workers_speedup=sequential / parallel)
