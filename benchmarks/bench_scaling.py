@@ -87,7 +87,7 @@ def test_vmf_realtime(benchmark, people: int, threads: int) -> None:
     torch.set_num_threads(threads)
     try:
         try:
-            make = lambda: build("trackers", "vmf", [])[0]  # noqa: E731  the committed tracking-fold-0 encoder
+            make = lambda: build("trackers", "vmf", [f"threads={threads}"])[0]  # noqa: E731  tracking-fold-0 encoder
             make()
         except CheckpointError:
             pytest.skip("no committed vMF tracking encoder")

@@ -9,14 +9,90 @@ machine, which is what survives a noisy shared machine; absolute times are given
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
-RATIO_HINTS = ("ratio", "speedup", "_over_", "per_second", "fps")
+RATIO_HINTS = ("ratio", "speedup", "_over_", "per_second", "fps", "share", "exponent")
+
+# Why a target can be missed on this machine, as measured (shown beside a target that is not met).
+GAP_NOTES = {
+    "env": "the environment checks every action a tracker sends (integer ids in range, no duplicates, finite boxes "
+           "inside the frame's allowed range, revisions) and builds the observation and info dicts, ~25-35 us per "
+           "frame; the direct loop it is compared with checks nothing, and IOU itself costs only ~40 us per frame at "
+           "PETS09 density, so a fixed per-frame cost of that size is a visible share",
+    "iou": "at PETS09-S2L1's density (~5 detections per frame) the reference's pure-Python loop makes ~25 IoU calls per "
+           "frame, about as cheap as our fixed per-frame numpy cost (one IoU matrix, one argmax, the (N, 5) output "
+           "array); the vectorised matrix pays off with density (the dense40 case)",
+    "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time); one "
+           "torch thread per process is fastest on this shared 2-core machine",
+    "metrics": "py-motmetrics' MOTAccumulator.update (required: real accumulators) costs ~0.3-0.4 ms per frame at the "
+               "synthetic benchmark's density, ~80% of scoring; trackers that spend less than that per frame (IOU, "
+               "SORT, ByteTrack) cannot get under 10%; the quadratic fragmentation count motmetrics adds is already "
+               "replaced by our own (mot_bench.metrics.clear)",
+    "frames": "cost per frame should not grow with sequence length",
+    "people": "a growth exponent above 2 means worse than quadratic in people per frame",
+    "workers": "two workers on two cores also share the machine with start-up, the dataset load and result writing, "
+               "which stay sequential",
+}
 
 
 def _fmt_seconds(s: float) -> str:
     return f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s"
+
+
+def _extra(data: dict, fullname_end: str) -> dict:
+    for bench in data.get("benchmarks", []):
+        if bench["fullname"].endswith(fullname_end):
+            return bench.get("extra_info", {})
+    return {}
+
+
+def _target(label: str, values: list[tuple[str, float | None]], goal: str, ok, note: str) -> str:
+    shown = [(name, v) for name, v in values if v is not None]
+    if not shown:
+        return f"| {label} | {goal} | not measured in this run | - |"
+    text = ", ".join(f"{name} {v:.3g}" if name else f"{v:.3g}" for name, v in shown)
+    met = all(ok(v) for _, v in shown)
+    return f"| {label} | {goal} | {text} | {'met' if met else 'not met: ' + GAP_NOTES[note]} |"
+
+
+def targets(data: dict) -> list[str]:
+    """The issue's targets, each read from this run's in-run ratios and marked met or not (with why)."""
+    env = _extra(data, "bench_env.py::test_env_overhead_iou").get("env_over_direct")
+    iou = [(scene, _extra(data, f"test_iou_versus_reference[{scene}]").get("speedup")) for scene in ("base", "dense40")]
+    vmf = [("20 people", _extra(data, "test_vmf_realtime[20-1]").get("fps"))]
+    vmf5, vmf80 = (_extra(data, f"test_vmf_realtime[{n}-1]").get("fps") for n in (5, 80))
+    trackers = ("iou", "viou", "sort", "bytetrack", "vmf")
+    share = [(t, _extra(data, f"bench_run.py::test_whole_run[{t}]").get("metrics_share")) for t in trackers]
+    frames = _extra(data, "test_frames_scaling_iou[800]").get("cost_per_frame_over_shortest")
+    people = [(t, _extra(data, f"test_people_scaling[{t}-80]").get("growth_exponent")) for t in ("iou", "sort", "bytetrack")]
+    if vmf5 and vmf80:
+        people.append(("vmf", math.log(vmf5 / vmf80) / math.log(80 / 5)))
+    workers = _extra(data, "bench_run.py::test_workers_speedup").get("workers_speedup")
+    return [
+        "## Targets",
+        "",
+        "Each value is a ratio measured within this run (see the table below for where it comes from).",
+        "",
+        "| target | goal | measured | verdict |",
+        "|---|---|---|---|",
+        _target("env overhead, IOU on PETS09-S2L1 (env time / direct loop)", [("", env)], "< 1.05",
+                lambda v: v < 1.05, "env"),
+        _target("IOU speed-up over the plain-Python reference, identical output", iou, ">= 5",
+                lambda v: v >= 5, "iou"),
+        _target("vMF tracker frames per second, 2 cores, detection excluded", vmf, ">= 30 at 15-20 people",
+                lambda v: v >= 30, "vmf"),
+        _target("metric computation / whole `mot-bench run` (synthetic fold 0)", share, "< 0.10",
+                lambda v: v < 0.10, "metrics"),
+        _target("IOU cost per frame, 800 over 200 frames", [("", frames)], "~1 (linear in frames)",
+                lambda v: v < 1.25, "frames"),
+        _target("growth exponent in people per frame, 5 -> 80", people, "<= 2 (at most quadratic)",
+                lambda v: v <= 2.0, "people"),
+        _target("`mot-bench run` with --workers 2 over --workers 1 (V-IOU, 6 videos)", [("", workers)], ">= 1.7",
+                lambda v: v >= 1.7, "workers"),
+        "",
+    ]
 
 
 def summarize(data: dict) -> str:
@@ -27,6 +103,9 @@ def summarize(data: dict) -> str:
         f"Measured with pytest-benchmark on {machine.get('cpu', {}).get('brand_raw', 'this machine')} "
         f"({machine.get('cpu', {}).get('count', '?')} cores), Python {machine.get('python_version', '?')}, "
         f"{data.get('datetime', '')[:10]}. Produced by `benchmarks/summarize.py`; do not edit by hand.",
+        "",
+        *targets(data),
+        "## Every benchmark",
         "",
         "| benchmark | mean | median | rounds | in-run ratios and rates |",
         "|---|---|---|---|---|",
