@@ -41,8 +41,8 @@ class VOSScorer(OODScorer):
         return context.id_logit(embeddings)
 
 
-class MSPScorer(OODScorer):
-    """Maximum softmax probability of the classifier logits (softmax at temperature T)."""
+class _TemperatureScorer(OODScorer):
+    """A scorer of the classifier logits at a softmax temperature T > 0."""
 
     requires = frozenset({"logits"})
 
@@ -50,21 +50,18 @@ class MSPScorer(OODScorer):
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.temperature = float(temperature)
+
+
+class MSPScorer(_TemperatureScorer):
+    """Maximum softmax probability of the classifier logits (softmax at temperature T)."""
 
     def score(self, embeddings: np.ndarray, context: OODContext) -> np.ndarray:
         z = context.logits(embeddings) / self.temperature
         return np.exp(z.max(axis=1) - _logsumexp(z))
 
 
-class EnergyScorer(OODScorer):
+class EnergyScorer(_TemperatureScorer):
     """Negative energy T * logsumexp(logits / T) of the classifier logits."""
-
-    requires = frozenset({"logits"})
-
-    def __init__(self, temperature: float = 1.0) -> None:
-        if not temperature > 0:
-            raise ValueError(f"temperature must be positive, got {temperature}")
-        self.temperature = float(temperature)
 
     def score(self, embeddings: np.ndarray, context: OODContext) -> np.ndarray:
         return self.temperature * _logsumexp(context.logits(embeddings) / self.temperature)

@@ -94,6 +94,11 @@ def canonical_command(args: argparse.Namespace, settings: Any, out: Path) -> str
         parts += ["--vos", "--vos-queue", str(settings.vos_queue), "--vos-samples", str(settings.vos_samples),
                   "--vos-epsilon", f"{settings.vos_epsilon:g}", "--vos-gamma", f"{settings.vos_gamma:g}",
                   "--vos-warmup", str(settings.vos_warmup)]
+    return finish_command(parts, settings, args, out)
+
+
+def finish_command(parts: list[str], settings: Any, args: argparse.Namespace, out: Path) -> str:
+    """The options every ``mot-bench train`` model records the same way (device, validation, output)."""
     if settings.device != "cpu":
         parts += ["--device", settings.device]
     if args.no_validation:

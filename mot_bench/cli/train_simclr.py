@@ -14,7 +14,6 @@ where they would silently change nothing important (``--vos``).
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -64,12 +63,9 @@ def canonical_command(args: argparse.Namespace, settings: Any, source: str, dete
         parts += ["--detector", str(detector), "--every", str(args.every)]
         for pair in args.detector_param:
             parts += ["--detector-param", pair]
-    if settings.device != "cpu":
-        parts += ["--device", settings.device]
-    if args.no_validation:
-        parts.append("--no-validation")
-    parts += ["--out", str(out)]
-    return shlex.join(parts)
+    from mot_bench.cli.train_cmd import finish_command
+
+    return finish_command(parts, settings, args, out)
 
 
 def _has_gt(dataset: Any) -> bool:
