@@ -255,25 +255,27 @@ def check(board: Path, method: str | None = None, workers: int = 1, log: Callabl
             continue
         folds = m.get("check_folds", [0])
         tolerance = float(m.get("tolerance", 0.0))
+        if not folds:
+            log(f"{task}/{name}: no check folds declared, nothing re-run")
+            continue
         log(f"checking {task}/{name} on folds {folds} (tolerance {tolerance:g}) ...")
-        for fold in folds:
-            result = TASK_RUNNERS[task](m, benchmark, fold, workers)
-            for fold_key, fresh in result.folds.items():
-                stored = row["folds"].get(fold_key)
-                if stored is None:
-                    problems.append(f"{task}/{name} fold {fold_key}: not in the committed row")
-                    continue
-                for key in sorted(set(stored) | set(fresh)):
-                    old_value = stored.get(key)
-                    allowed = tolerance
-                    if key in COUNT_KEYS and isinstance(old_value, (int, float)):
-                        allowed = tolerance * max(abs(float(old_value)), 1.0)  # counts: relative tolerance
-                    if _differs(old_value, fresh.get(key), allowed):
-                        problems.append(f"{task}/{name} fold {fold_key} {key}: committed {stored.get(key)!r}, "
-                                        f"now {fresh.get(key)!r} (tolerance {tolerance:g})")
-            for key, value in result.config.items():
-                if key in row["config"] and row["config"][key] != value and key != "folds":
-                    problems.append(f"{task}/{name} config {key}: committed {row['config'][key]!r}, now {value!r}")
+        result = TASK_RUNNERS[task](m, benchmark, ",".join(str(f) for f in folds), workers)  # one pool over all
+        for fold_key, fresh in result.folds.items():
+            stored = row["folds"].get(fold_key)
+            if stored is None:
+                problems.append(f"{task}/{name} fold {fold_key}: not in the committed row")
+                continue
+            for key in sorted(set(stored) | set(fresh)):
+                old_value = stored.get(key)
+                allowed = tolerance
+                if key in COUNT_KEYS and isinstance(old_value, (int, float)):
+                    allowed = tolerance * max(abs(float(old_value)), 1.0)  # counts: relative tolerance
+                if _differs(old_value, fresh.get(key), allowed):
+                    problems.append(f"{task}/{name} fold {fold_key} {key}: committed {stored.get(key)!r}, "
+                                    f"now {fresh.get(key)!r} (tolerance {tolerance:g})")
+        for key, value in result.config.items():
+            if key in row["config"] and row["config"][key] != value and key != "folds":
+                problems.append(f"{task}/{name} config {key}: committed {row['config'][key]!r}, now {value!r}")
     return problems
 
 
