@@ -18,7 +18,7 @@ def make_board(tmp_path: Path, params: list[str] | None = None) -> Path:
             "tracking": [
                 {"method": "IOU", "tracker": "iou", "params": params or [], "detector": "oracle",
                  "folds": "all", "check_folds": [0], "tolerance": 0.0},
-                {"method": "SORT", "tracker": "sort", "detector": "oracle", "folds": "all", "check_folds": [1]},
+                {"method": "SORT", "tracker": "sort", "detector": "oracle", "folds": "all", "check_folds": [1, 3]},
             ]
         },
     }
@@ -37,8 +37,9 @@ def test_update_then_check_passes_and_json_lists_rows(tmp_path, capsys):
     md = (board / "synthetic-tiny" / "pdestre-v1" / "tracking.md").read_text()
     assert "| IOU |" in md and "MOTA" in md
     capsys.readouterr()
-    assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
-    assert "check passed" in capsys.readouterr().out
+    assert main(["leaderboard", "--check", "--leaderboard", str(board), "--workers", "2"]) == 0
+    captured = capsys.readouterr()
+    assert "check passed" in captured.out and "tracking/SORT on folds [1, 3]" in captured.err  # one pool
     assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert {(r["task"], r["method"]) for r in rows} == {("tracking", "IOU"), ("tracking", "SORT")}
