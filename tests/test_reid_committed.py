@@ -130,3 +130,20 @@ def test_fold0_reproduces_recorded_validation(root: Path):
             assert got[key] is None
         else:
             assert got[key] == pytest.approx(want, abs=1e-3), key
+
+
+TRACKING = sorted(p.parent for p in (DEFAULT_MODELS_DIR / "tracking" / "vmf").glob("fold*/model.pt"))
+
+
+@pytest.mark.parametrize("folder", TRACKING, ids=[str(p.relative_to(DEFAULT_MODELS_DIR)) for p in TRACKING])
+def test_tracking_encoders_load_and_match_their_probe(folder: Path):
+    """The vMF tracker's encoders (one per tracking fold, trained on that fold's learning videos only)."""
+    enc = load_encoder(folder, expected_kind="vmf")
+    config = enc.config
+    fold = int(folder.name[4:])
+    assert config["dataset"] == "synthetic" and config["fold"] == fold and config["protocol_task"] == "tracking"
+    assert f"--protocol tracking --fold {fold} " in config["command"] and f"--out mot_bench/models/tracking/vmf/fold{fold}" in config["command"]
+    assert not (folder / "resume.pt").exists() and (folder / "model.pt").stat().st_size < 5_000_000
+    probe = json.loads((folder / PROBE).read_text())
+    np.testing.assert_allclose(np.array(probe_embeddings(enc.model)), np.array(probe["embeddings"]), atol=1e-5)
+    assert enc.mean_directions.shape == (len(enc.identities), 128)

@@ -75,7 +75,10 @@ def test_reidentification_after_occlusion(walkers, model_dir, reid, lost_matchin
     assert result.metrics["IDSW"] == expected_ids - 1 and result.metrics["FP"] == 0  # a new id is a switch
 
 
-def test_missing_committed_model_is_a_clear_error():
+def test_missing_committed_model_is_a_clear_error(tmp_path, monkeypatch):
+    import mot_bench.reid.embed
+
+    monkeypatch.setattr(mot_bench.reid.embed, "DEFAULT_MODELS_DIR", tmp_path)  # a checkout without models
     with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
         VMFTracker(fold=9)
 
