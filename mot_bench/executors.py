@@ -55,10 +55,13 @@ def map_jobs(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1) -> I
     if workers > 1 and len(jobs) > 1:
         workers = min(workers, len(jobs))
         threads = max(1, (os.cpu_count() or 1) // workers)
-        with ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads, initargs=(threads,)) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads, initargs=(threads,))
+        try:
             futures = [pool.submit(fn, *job) for job in jobs]
             for fut in futures:
                 yield fut.result()
+        finally:  # on an error (or Ctrl-C) the jobs not yet started are dropped, not waited for
+            pool.shutdown(wait=True, cancel_futures=True)
     else:
         for job in jobs:
             yield fn(*job)

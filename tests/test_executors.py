@@ -6,6 +6,7 @@ import json
 import pytest
 
 from mot_bench.cli import main
+from mot_bench.errors import ConfigError
 
 
 def _run(capsys, tmp_path, name, *extra):
@@ -36,3 +37,18 @@ def test_unreachable_ray_cluster_is_a_clear_error(tmp_path, capsys):
                "--address", "127.0.0.1:1", "--output", str(tmp_path / "x")])
     err = capsys.readouterr().err
     assert rc == 2 and "cannot start or reach Ray" in err
+
+
+def _square_unless_two(x: int) -> int:
+    if x == 2:
+        raise ConfigError("job 2 is bad")
+    return x * x
+
+
+def test_map_jobs_keeps_order_and_raises_a_jobs_error():
+    from mot_bench.executors import map_jobs
+
+    jobs = [(k,) for k in (5, 1, 4, 3)]
+    assert list(map_jobs(_square_unless_two, jobs, workers=2)) == [25, 1, 16, 9] == list(map_jobs(_square_unless_two, jobs))
+    with pytest.raises(ConfigError, match="job 2 is bad"):  # the worker's MotBenchError, as sequentially
+        list(map_jobs(_square_unless_two, [(1,), (2,), (3,)], workers=2))
