@@ -26,10 +26,10 @@ GAP_NOTES = {
            "array); the vectorised matrix pays off with density (the dense40 case)",
     "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time); one "
            "torch thread per process is fastest on this shared 2-core machine",
-    "metrics": "py-motmetrics' MOTAccumulator.update (required: real accumulators) costs ~0.3-0.4 ms per frame at the "
-               "synthetic benchmark's density, ~80% of scoring; trackers that spend less than that per frame (IOU, "
-               "SORT, ByteTrack) cannot get under 10%; the quadratic fragmentation count motmetrics adds is already "
-               "replaced by our own (mot_bench.metrics.clear)",
+    "metrics": "py-motmetrics' accumulator (required: real accumulators) is ~60% of scoring (MOTAccumulator.update, "
+               "~0.2 ms per frame at the synthetic benchmark's density, and its final compute): even with the rest "
+               "of scoring free, a run of a tracker that costs less than that per frame (IOU, SORT) spends more "
+               "than 10% in it; the quadratic fragmentation count of motmetrics is already replaced by our own",
     "frames": "cost per frame should not grow with sequence length",
     "people": "a growth exponent above 2 means worse than quadratic in people per frame",
     "workers": "two workers on two cores also share the machine with start-up, the dataset load and result writing, "
