@@ -105,9 +105,10 @@ class VMFTracker(Tracker):
             against each track's last box and embedding (ours: the thesis keeps only frame t-1, so every missed
             detection would end a track; set false for the thesis' exact scheme).
         lost_threshold: minimum equation-14 similarity for that second stage (ours, 0.6).
-        threads: torch CPU threads of the per-frame embedding (ours, 1: a frame's 5-20 patches gain little from
-            more, and parallel workers would oversubscribe the cores; on this project's loaded 2-core machine two
-            threads were 3-14x slower than one, see BENCHMARKS.md).
+        threads: torch CPU threads of the per-frame embedding (ours; 0, the default: the process's own count,
+            i.e. every core, or C // N inside a ``--workers N`` pool, so workers never oversubscribe; unloaded
+            2 cores embed 1.8x faster with 2 threads than with 1, see BENCHMARKS.md, but on a machine busy with
+            other work 1 thread can be several times faster).
     """
 
     needs_frames = True
@@ -125,7 +126,7 @@ class VMFTracker(Tracker):
         lost_threshold: float = 0.6,
         ood: str = "maxcos",
         ood_threshold: float | None = None,
-        threads: int = 1,
+        threads: int = 0,
     ) -> None:
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f"threshold must be in [0, 1], got {threshold}")
@@ -136,8 +137,8 @@ class VMFTracker(Tracker):
         if ood_threshold is not None and ood != "vos":
             what = "is thresholded by reid_min_cos" if ood == "maxcos" else "has no threshold"
             raise ConfigError(f"ood_threshold applies to ood=vos only; ood={ood} {what}")
-        if threads < 1:
-            raise ConfigError(f"threads must be >= 1, got {threads}")
+        if threads < 0:
+            raise ConfigError(f"threads must be >= 0 (0: the process's torch threads), got {threads}")
         from mot_bench.reid.embed import load_encoder
 
         self.encoder_ref, self.fold, self.threads = encoder, int(fold), int(threads)
@@ -214,6 +215,8 @@ class VMFTracker(Tracker):
         """One batch per frame, with this tracker's torch thread count (restored after: the count is global)."""
         import torch
 
+        if self.threads == 0:
+            return self.encoder.embed(patches).astype(np.float64)
         previous = torch.get_num_threads()
         if previous != self.threads:
             torch.set_num_threads(self.threads)

@@ -63,14 +63,14 @@ def test_env_overhead_iou(benchmark, mot15_root):
     assert via_env["MOTA"] == pytest.approx(direct["MOTA"], abs=1e-12)  # same work, same numbers
 
     timings = {"direct": [], "env": []}
-    for _ in range(5):  # interleaved, so machine noise hits both sides alike
+    for _ in range(11):  # interleaved, so machine noise hits both sides alike; the best of each is compared
         for label, fn in (("direct", lambda: direct_loop(dataset, name)), ("env", through_env)):
             start = time.perf_counter()
             fn()
             timings[label].append(time.perf_counter() - start)
-    ratio = float(np.median(timings["env"]) / np.median(timings["direct"]))
-    benchmark.extra_info["direct_median_s"] = float(np.median(timings["direct"]))
-    benchmark.extra_info["env_median_s"] = float(np.median(timings["env"]))
+    ratio = float(np.min(timings["env"]) / np.min(timings["direct"]))
+    benchmark.extra_info["direct_best_s"] = float(np.min(timings["direct"]))
+    benchmark.extra_info["env_best_s"] = float(np.min(timings["env"]))
     benchmark.extra_info["env_over_direct"] = ratio
     benchmark.pedantic(through_env, rounds=3, iterations=1)
     print(f"\nenv/direct time ratio (IOU on PETS09-S2L1, 795 frames): {ratio:.3f}")

@@ -24,8 +24,7 @@ GAP_NOTES = {
     "iou": "at PETS09-S2L1's density (~5 detections per frame) the reference's pure-Python loop makes ~25 IoU calls per "
            "frame, about as cheap as our fixed per-frame numpy cost (one IoU matrix, one argmax, the (N, 5) output "
            "array); the vectorised matrix pays off with density (the dense40 case)",
-    "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time); one "
-           "torch thread per process is fastest on this shared 2-core machine",
+    "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time)",
     "metrics": "py-motmetrics' accumulator (required: real accumulators) is ~60% of scoring (MOTAccumulator.update, "
                "~0.2 ms per frame at the synthetic benchmark's density, and its final compute): even with the rest "
                "of scoring free, a run of a tracker that costs less than that per frame (IOU, SORT) spends more "
@@ -48,11 +47,16 @@ def _extra(data: dict, fullname_end: str) -> dict:
     return {}
 
 
-def _target(label: str, values: list[tuple[str, float | None]], goal: str, ok, note: str) -> str:
+def _target(label: str, values: list[tuple[str, float | None]], goal: str, ok, note: str,
+            reference: list[tuple[str, float | None]] = ()) -> str:
+    """One row; every value in ``values`` must pass ``ok``; ``reference`` values are shown, not judged."""
     shown = [(name, v) for name, v in values if v is not None]
     if not shown:
         return f"| {label} | {goal} | not measured in this run | - |"
     text = ", ".join(f"{name} {v:.3g}" if name else f"{v:.3g}" for name, v in shown)
+    extra = [f"{name} {v:.3g}" for name, v in reference if v is not None]
+    if extra:
+        text += " (for reference: " + ", ".join(extra) + ")"
     met = all(ok(v) for _, v in shown)
     return f"| {label} | {goal} | {text} | {'met' if met else 'not met: ' + GAP_NOTES[note]} |"
 
@@ -61,8 +65,9 @@ def targets(data: dict) -> list[str]:
     """The issue's targets, each read from this run's in-run ratios and marked met or not (with why)."""
     env = _extra(data, "bench_env.py::test_env_overhead_iou").get("env_over_direct")
     iou = [(scene, _extra(data, f"test_iou_versus_reference[{scene}]").get("speedup")) for scene in ("base", "dense40")]
-    vmf = [("20 people", _extra(data, "test_vmf_realtime[20-1]").get("fps"))]
-    vmf5, vmf80 = (_extra(data, f"test_vmf_realtime[{n}-1]").get("fps") for n in (5, 80))
+    vmf = [("20 people, 2 threads (the default on 2 cores)", _extra(data, "test_vmf_realtime[20-2]").get("fps"))]
+    vmf_one = [("1 thread", _extra(data, "test_vmf_realtime[20-1]").get("fps"))]
+    vmf5, vmf80 = (_extra(data, f"test_vmf_realtime[{n}-2]").get("fps") for n in (5, 80))
     trackers = ("iou", "viou", "sort", "bytetrack", "vmf")
     share = [(t, _extra(data, f"bench_run.py::test_whole_run[{t}]").get("metrics_share")) for t in trackers]
     frames = _extra(data, "test_frames_scaling_iou[800]").get("cost_per_frame_over_shortest")
@@ -82,7 +87,7 @@ def targets(data: dict) -> list[str]:
         _target("IOU speed-up over the plain-Python reference, identical output", iou, ">= 5",
                 lambda v: v >= 5, "iou"),
         _target("vMF tracker frames per second, 2 cores, detection excluded", vmf, ">= 30 at 15-20 people",
-                lambda v: v >= 30, "vmf"),
+                lambda v: v >= 30, "vmf", reference=vmf_one),
         _target("metric computation / whole `mot-bench run` (synthetic fold 0)", share, "< 0.10",
                 lambda v: v < 0.10, "metrics"),
         _target("IOU cost per frame, 800 over 200 frames", [("", frames)], "~1 (linear in frames)",

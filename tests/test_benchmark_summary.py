@@ -25,8 +25,8 @@ def test_targets_read_the_ratios_and_say_why_when_missed():
         _bench("benchmarks/bench_trackers.py::test_iou_versus_reference[base]", speedup=1.0),
         _bench("benchmarks/bench_trackers.py::test_iou_versus_reference[dense40]", speedup=9.0),
         _bench("benchmarks/bench_run.py::test_workers_speedup", workers_speedup=1.8),
-        _bench("benchmarks/bench_scaling.py::test_vmf_realtime[5-1]", fps=100.0),
-        _bench("benchmarks/bench_scaling.py::test_vmf_realtime[80-1]", fps=100.0 / 256),
+        _bench("benchmarks/bench_scaling.py::test_vmf_realtime[5-2]", fps=100.0),
+        _bench("benchmarks/bench_scaling.py::test_vmf_realtime[80-2]", fps=100.0 / 256),
     ]}
     rows = {line.split(" | ")[0].lstrip("| "): line for line in summarize.targets(data) if line.startswith("| ")}
     assert rows["env overhead, IOU on PETS09-S2L1 (env time / direct loop)"].endswith("| met |")

@@ -158,7 +158,7 @@ def test_vos_needs_a_vos_head(vmf_dir):
     ({"ood": "energy"}, "ood='energy': expected one of none, maxcos, vos"),
     ({"ood_threshold": 0.5}, "ood=maxcos is thresholded by reid_min_cos"),
     ({"ood": "none", "ood_threshold": 0.5}, "ood=none has no threshold"),
-    ({"threads": 0}, "threads must be >= 1"),
+    ({"threads": -1}, "threads must be >= 0"),
 ])
 def test_bad_parameters(vmf_dir, params, message):
     with pytest.raises(ConfigError, match=message):
@@ -176,13 +176,24 @@ def test_embedding_uses_the_tracker_thread_count_and_restores_it(vmf_dir):
     tracker.reset(None)
     tracker.update(np.array([[10.0, 10.0, 20.0, 40.0, 0.9]]), np.zeros((80, 80, 3), np.uint8))
     assert seen == [1] and torch.get_num_threads() == before
+    seen.clear()
+    auto = VMFTracker(encoder=str(vmf_dir))  # threads=0: whatever this process has (C // N in a pool)
+    real_auto = auto.encoder.embed
+    auto.encoder.embed = lambda patches: (seen.append(torch.get_num_threads()), real_auto(patches))[1]
+    auto.reset(None)
+    auto.update(np.array([[10.0, 10.0, 20.0, 40.0, 0.9]]), np.zeros((80, 80, 3), np.uint8))
+    assert seen == [before]
 
 
-def test_committed_encoder_names(tmp_path):
+def test_committed_encoder_names(tmp_path, monkeypatch):
+    import mot_bench.reid.embed
+
+    monkeypatch.setattr(mot_bench.reid.embed, "DEFAULT_MODELS_DIR", tmp_path / "models")  # none committed
     with pytest.raises(ConfigError, match="no committed SimCLR tracking model for fold 9"):
         VMFTracker(encoder="simclr", fold=9)
     with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
         VMFTracker(encoder="vmf", fold=9)
+    monkeypatch.undo()
     from mot_bench.reid.checkpoint import CheckpointError
 
     with pytest.raises(CheckpointError, match="no such checkpoint folder"):
