@@ -54,7 +54,8 @@ def map_jobs(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1) -> I
     """
     if workers > 1 and len(jobs) > 1:
         workers = min(workers, len(jobs))
-        threads = max(1, (os.cpu_count() or 1) // workers)
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        threads = max(1, cores // workers)
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads, initargs=(threads,))
         try:
             futures = [pool.submit(fn, *job) for job in jobs]
