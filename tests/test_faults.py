@@ -29,11 +29,12 @@ RUN = ["run", "--tracker", "test_faults:SlowIOU", "--dataset", "synthetic:tiny",
 
 
 class SlowIOU(IOUTracker):
-    """The IOU tracker, 5 ms slower per frame: the same numbers, and a run long enough (over 1 s of play
-    for the 4 distinct test videos of synthetic:tiny) that a signal sent after the first cells lands inside it."""
+    """The IOU tracker, 20 ms slower per frame: the same numbers, and a run long enough (about 1 s of play per
+    distinct test video of synthetic:tiny, 4 of them) that a signal sent after the first cells, plus at most
+    0.4 s, lands inside it however fast the rest of the harness gets."""
 
     def update(self, detections, frame):
-        time.sleep(0.005)
+        time.sleep(0.02)
         return super().update(detections, frame)
 
 

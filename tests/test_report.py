@@ -283,8 +283,9 @@ def test_unknown_gif_sequence_and_bad_options(runs: dict[str, Path], tmp_path: P
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(0, 1), min_size=1, max_size=25))
 def test_cmc_must_be_cumulative(values: list[float]) -> None:
+    """A real drop is refused; float noise below 1e-9 (a JSON round trip of a cumulative sum) is not a drop."""
     data = {"folds": {"0": {"cmc": values}}}
-    if all(b >= a for a, b in zip(values, values[1:])):
+    if all(b >= a - 1e-9 for a, b in zip(values, values[1:])):
         assert _check_reid(data, Path("reid.json")) is data
     else:
         with pytest.raises(DatasetFormatError, match="non-decreasing"):

@@ -101,7 +101,7 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
     from mot_bench.data.specs import load_dataset
     from mot_bench.data.splits import fold_count
     from mot_bench.executors import map_jobs, share_dataset
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir, select_folds
     from mot_bench.reid.evaluate import METRIC_KEYS, summarise_folds
 
     dataset = load_dataset(dataset_spec) if isinstance(dataset_spec, str) else dataset_spec
@@ -109,10 +109,7 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
     per_fold = _fold_dirs(ref)
     if per_fold is not None:
         folds = _parse_folds(fold_text, count, sorted(k for k in per_fold if k < count))
-        missing = [k for k in folds if k not in per_fold]
-        if missing:
-            raise ConfigError(f"{ref}: no checkpoint for fold(s) {', '.join(map(str, missing))}")
-        paths = {k: per_fold[k] for k in folds}
+        paths = select_folds(per_fold, folds, ref)
     else:
         path = resolve_checkpoint_dir(ref)
         config = read_config(path)

@@ -190,8 +190,13 @@ def main(args: argparse.Namespace) -> int:
             extra["ood_identities"] = [int(p) for p in fold.split.ood_identities]
     result = train_model(settings, learning, out, validation, resume=args.resume, extra_config=extra,
                          progress=not args.no_progress)
-    val = result.config.get("validation") or {}
+    return report_trained(result.config, out)
+
+
+def report_trained(config: dict[str, Any], out: Path) -> int:
+    """The closing line of every ``mot-bench train`` model: where the weights went, time, validation."""
+    val = config.get("validation") or {}
     summary = ", ".join(f"{k} {100 * v:.2f}%" for k, v in val.items() if v is not None)
-    print(f"wrote {out / 'model.pt'} ({result.config['train_seconds']:.0f} s of training)"
+    print(f"wrote {out / 'model.pt'} ({config['train_seconds']:.0f} s of training)"
           + (f"; validation {summary}" if summary else ""))
     return 0

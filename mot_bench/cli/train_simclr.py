@@ -139,8 +139,6 @@ def main(args: argparse.Namespace) -> int:
     extra["command"] = canonical_command(args, settings, source, detector_name, out)
     result = train_simclr(settings, learning.patches, out, validation, resume=args.resume, extra_config=extra,
                           progress=not args.no_progress)
-    val = result.config.get("validation") or {}
-    summary = ", ".join(f"{k} {100 * v:.2f}%" for k, v in val.items() if v is not None)
-    print(f"wrote {out / 'model.pt'} ({result.config['train_seconds']:.0f} s of training)"
-          + (f"; validation {summary}" if summary else ""))
-    return 0
+    from mot_bench.cli.train_cmd import report_trained
+
+    return report_trained(result.config, out)

@@ -56,16 +56,13 @@ def _default_checkpoint(name: str, fold: int, setting: str) -> Path:
 
 def resolve_models(ref: str, setting: str, folds: list[int], dataset: "Dataset") -> dict[int, Path]:
     """The checkpoint folder of each fold, refusing checkpoints that saw the fold's evaluation data."""
-    from mot_bench.reid.checkpoint import fold_checkpoints, read_config, resolve_checkpoint_dir
+    from mot_bench.reid.checkpoint import fold_checkpoints, read_config, resolve_checkpoint_dir, select_folds
 
     if ref in DEFAULT_MODEL_NAMES and not Path(ref).exists():
         return {k: _default_checkpoint(ref, k, setting) for k in folds}
     per_fold = fold_checkpoints(ref)
     if per_fold is not None:
-        missing = [k for k in folds if k not in per_fold]
-        if missing:
-            raise ConfigError(f"{ref}: no checkpoint for fold(s) {', '.join(map(str, missing))}")
-        paths = {k: per_fold[k] for k in folds}
+        paths = select_folds(per_fold, folds, ref)
     else:
         path = resolve_checkpoint_dir(ref)
         paths = {k: path for k in folds}

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from mot_bench import __version__
-from mot_bench.errors import MotBenchError
+from mot_bench.errors import ConfigError, MotBenchError
 from mot_bench.io import write_bytes_atomic, write_json_atomic
 from mot_bench.reid.losses import MODEL_KINDS
 from mot_bench.reid.models import ReidModel
@@ -196,3 +196,11 @@ def fold_checkpoints(root: str | Path) -> dict[int, Path] | None:
     found = {int(c.name[4:]): c for c in root.iterdir()
              if c.is_dir() and c.name.startswith("fold") and c.name[4:].isdigit() and (c / "config.json").is_file()}
     return found or None
+
+
+def select_folds(per_fold: dict[int, Path], folds: list[int], ref: str | Path) -> dict[int, Path]:
+    """``{K: folder}`` of ``folds`` from :func:`fold_checkpoints`; one error naming every fold ``ref`` lacks."""
+    missing = [k for k in folds if k not in per_fold]
+    if missing:
+        raise ConfigError(f"{ref}: no checkpoint for fold(s) {', '.join(map(str, missing))}")
+    return {k: per_fold[k] for k in folds}
