@@ -74,11 +74,19 @@ def cell_files(out: Path) -> list[Path]:
     return list((out / "cells").glob("*.json")) if (out / "cells").is_dir() else []
 
 
+def _default_sigint() -> None:
+    """The child starts as from a terminal: SIGINT neither ignored nor blocked, whatever an earlier test in this
+    pytest process left (an ignored or blocked signal is inherited through exec, and Python then never raises
+    KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def interrupt(out: Path, sig: signal.Signals, after_cells: int, seed: int) -> subprocess.CompletedProcess:
     """Start the run in a real process; send ``sig`` once ``after_cells`` cell files exist, plus a seeded delay."""
     delay = random.Random(seed).uniform(0.0, 0.4)
     proc = subprocess.Popen([sys.executable, "-m", "mot_bench.cli", *argv(out)], cwd=out.parent, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     deadline = time.monotonic() + 120
     while len(cell_files(out)) < after_cells and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.005)
