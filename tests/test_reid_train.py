@@ -142,6 +142,38 @@ def test_bad_checkpoints_are_one_line_errors(tmp_path, toy):
     assert issubclass(CheckpointError, MotBenchError)
 
 
+@pytest.mark.parametrize("field, value, message", [
+    ("epochs", 0, "--epochs must be >= 1, got 0"),
+    ("batch_size", 1, "--batch-size must be >= 2"),
+    ("lr", float("nan"), "--lr must be a positive number, got nan"),
+    ("lr", -1.0, "--lr must be a positive number"),
+    ("lr_step", 0, "--lr-step must be >= 1, got 0"),
+    ("lr_gamma", 1.5, r"--lr-gamma must be in \(0, 1\], got 1.5"),
+    ("threads", 0, "--threads must be >= 1, got 0"),
+    ("embedding_dim", 1, "--embedding-dim must be >= 2, got 1"),
+])
+def test_every_trainer_checks_its_schedule_alike(field, value, message):
+    """vMF/ArcFace and SimCLR share one schedule check (mot_bench.reid.schedule): same option, same error."""
+    from mot_bench.reid.simclr import SimCLRSettings
+
+    for settings in (TrainSettings, SimCLRSettings):
+        with pytest.raises(ConfigError, match=message):
+            settings(**{field: value}).resolved()
+
+
+def test_unset_schedule_fields_take_the_backbone_schedule_and_set_ones_stay():
+    from mot_bench.reid.defaults import DEFAULT_SCHEDULES, SIMCLR_SCHEDULE
+    from mot_bench.reid.simclr import SimCLRSettings
+
+    s = TrainSettings(backbone="wrn50_2", lr=0.01).resolved()
+    assert (s.epochs, s.lr, s.lr_step, s.lr_gamma) == (DEFAULT_SCHEDULES["wrn50_2"]["epochs"], 0.01,
+                                                       DEFAULT_SCHEDULES["wrn50_2"]["lr_step"],
+                                                       DEFAULT_SCHEDULES["wrn50_2"]["lr_gamma"])
+    c = SimCLRSettings(epochs=3).resolved()
+    assert (c.epochs, c.lr) == (3, SIMCLR_SCHEDULE["lr"])
+    assert TrainSettings().epochs is None  # resolving returns a copy; the given settings are left as they were
+
+
 def test_settings_validation():
     with pytest.raises(ConfigError, match="--epochs must be >= 1"):
         TrainSettings(epochs=0).resolved()

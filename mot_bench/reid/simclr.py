@@ -40,6 +40,7 @@ from mot_bench.reid.defaults import BACKBONES, SIMCLR_COLOR_STRENGTH, SIMCLR_CRO
 from mot_bench.reid.defaults import SIMCLR_SCHEDULE as DEFAULT_SCHEDULE
 from mot_bench.reid.defaults import SIMCLR_TEMPERATURE as DEFAULT_TEMPERATURE
 from mot_bench.reid.models import PatchEncoder, patches_to_tensor
+from mot_bench.reid.schedule import fill_schedule, raise_first_failure, schedule_checks
 
 KIND = "simclr"
 NO_IDENTITIES = "simclr encoder has no identities (it was trained without labels)"
@@ -266,21 +267,12 @@ class SimCLRSettings:
         """Validate and fill ``None`` fields from ``DEFAULT_SCHEDULE``."""
         if self.backbone not in BACKBONES:
             raise ConfigError(f"--backbone must be one of {', '.join(BACKBONES)}, got {self.backbone!r}")
-        out = SimCLRSettings(**{**asdict(self), **{k: v for k, v in DEFAULT_SCHEDULE.items() if getattr(self, k) is None}})
-        checks = [
+        out = fill_schedule(self, DEFAULT_SCHEDULE)
+        checks = schedule_checks(out, "each patch needs negatives") + [
             (out.model == KIND, f"SimCLRSettings.model must be {KIND!r}"),
-            (out.epochs >= 1, f"--epochs must be >= 1, got {out.epochs}"),
-            (out.batch_size >= 2, f"--batch-size must be >= 2 (each patch needs negatives), got {out.batch_size}"),
-            (out.lr > 0 and math.isfinite(out.lr), f"--lr must be a positive number, got {out.lr}"),
-            (out.lr_step >= 1, f"--lr-step must be >= 1, got {out.lr_step}"),
-            (0 < out.lr_gamma <= 1, f"--lr-gamma must be in (0, 1], got {out.lr_gamma}"),
-            (out.threads >= 1, f"--threads must be >= 1, got {out.threads}"),
             (out.temperature > 0 and math.isfinite(out.temperature), f"--temperature must be positive, got {out.temperature}"),
-            (out.embedding_dim >= 2, f"--embedding-dim must be >= 2, got {out.embedding_dim}"),
         ]
-        for ok, message in checks:
-            if not ok:
-                raise ConfigError(message)
+        raise_first_failure(checks)
         out.augment()
         return out
 

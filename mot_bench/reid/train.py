@@ -48,6 +48,7 @@ from mot_bench.reid.evaluate import PatchesLike, evaluate_model, format_percent
 from mot_bench.reid.losses import MODEL_KINDS, estimate_mean_directions
 from mot_bench.reid.defaults import BACKBONES, DEFAULT_SCHEDULES
 from mot_bench.reid.models import ReidModel, patches_to_tensor
+from mot_bench.reid.schedule import fill_schedule, raise_first_failure, schedule_checks
 from mot_bench.reid import vos as vos_lib
 
 # Settings that must agree between an interrupted run and its --resume (epochs may grow).
@@ -93,17 +94,9 @@ class TrainSettings:
             raise ConfigError(f"--model must be one of {', '.join(MODEL_KINDS)}, got {self.model!r}")
         if self.backbone not in BACKBONES:
             raise ConfigError(f"--backbone must be one of {', '.join(BACKBONES)}, got {self.backbone!r}")
-        sched = DEFAULT_SCHEDULES[self.backbone]
-        out = TrainSettings(**{**asdict(self), **{k: sched[k] for k in sched if getattr(self, k) is None}})
-        checks = [
-            (out.epochs >= 1, f"--epochs must be >= 1, got {out.epochs}"),
-            (out.batch_size >= 2, f"--batch-size must be >= 2 (batch norm), got {out.batch_size}"),
-            (out.lr > 0 and math.isfinite(out.lr), f"--lr must be a positive number, got {out.lr}"),
-            (out.lr_step >= 1, f"--lr-step must be >= 1, got {out.lr_step}"),
-            (0 < out.lr_gamma <= 1, f"--lr-gamma must be in (0, 1], got {out.lr_gamma}"),
-            (out.threads >= 1, f"--threads must be >= 1, got {out.threads}"),
+        out = fill_schedule(self, DEFAULT_SCHEDULES[self.backbone])
+        checks = schedule_checks(out, "batch norm") + [
             (out.kappa > 0, f"--kappa must be positive, got {out.kappa}"),
-            (out.embedding_dim >= 2, f"--embedding-dim must be >= 2, got {out.embedding_dim}"),
             (0 <= out.jitter < 1, f"jitter must be in [0, 1), got {out.jitter}"),
         ]
         if out.vos:
@@ -116,9 +109,7 @@ class TrainSettings:
                 (out.vos_warmup >= 0, f"--vos-warmup must be >= 0 epochs, got {out.vos_warmup}"),
                 (out.vos_head_lr_factor > 0, f"vos_head_lr_factor must be positive, got {out.vos_head_lr_factor}"),
             ]
-        for ok, message in checks:
-            if not ok:
-                raise ConfigError(message)
+        raise_first_failure(checks)
         return out
 
 
