@@ -260,3 +260,24 @@ def test_real_pets_video() -> None:
     assert np.array_equal(got, late)
     assert np.array_equal(frames[3], head[2])  # backward seek is exact
     assert frames[795].shape == (576, 768, 3)
+
+
+def test_ffmpeg_stays_quiet_when_cv2_wrote_a_video_before_mot_bench_read_one(tmp_path: Path) -> None:
+    """OpenCV reads FFmpeg's log level once, at its first FFmpeg use: importing the package must be enough."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, cv2, numpy as np, mot_bench\n"  # the package only, not mot_bench.data.video
+        f"w = cv2.VideoWriter({str(tmp_path / 'ok.avi')!r}, cv2.VideoWriter_fourcc(*'MJPG'), 10.0, (32, 24))\n"
+        "w.write(np.zeros((24, 32, 3), np.uint8)); w.release()\n"
+        "from mot_bench.cli import main\n"
+        f"sys.exit(main(['run', '--tracker', 'iou', '--detector', 'hog', '--dataset', 'video:{tmp_path / 'bad.mp4'}',"
+        f" '--output', {str(tmp_path / 'out')!r}]))\n"
+    )
+    (tmp_path / "bad.mp4").write_bytes(bytes(range(256)) * 64)
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OPENCV_FFMPEG_LOGLEVEL"}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120)
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2, done.stderr
+    assert len(lines) == 1 and "bad.mp4: cannot open video" in lines[0], lines

@@ -24,11 +24,6 @@ from typing import Any, Iterator
 import cv2
 import numpy as np
 
-# FFmpeg writes its own decoder complaints ("[mjpeg @ 0x...] overread 8") straight to stderr; a broken frame
-# is reported by the DatasetFormatError below instead, so that a CLI error stays one line. Read when the
-# FFmpeg backend first opens a file; set OPENCV_FFMPEG_LOGLEVEL yourself to see FFmpeg's messages.
-os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
-
 from mot_bench.data.sequence import Dataset, Sequence, SequenceInfo
 from mot_bench.errors import DatasetFormatError
 
