@@ -104,6 +104,36 @@ def test_unknown_tracker_lists_available():
         plugins.resolve("trackers", "nope")
 
 
+def test_list_one_plugin_prints_its_documentation_and_param_defaults(capsys):
+    from mot_bench.cli import main
+
+    assert main(["list", "trackers", "test-echo"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("test-echo  (") and "decorator" in out.splitlines()[0]
+    assert "parameters (--param NAME=VALUE):" in out
+    assert "Test tracker: every detection becomes its own new track" in out
+    assert [line.split() for line in out.splitlines() if line.startswith("  ")][-4:] == [
+        ["gain", "1.0"], ["count", "3"], ["flag", "False"], ["label", "'x'"]]
+    assert main(["list", "detectors", "oracle"]) == 0
+    out = capsys.readouterr().out
+    assert "parameters (--detector-param NAME=VALUE):" in out and "  jitter" in out
+    assert main(["list", "trackers", "vmf"]) == 0  # the bundled ones through their entry points, no model loaded
+    out = capsys.readouterr().out
+    assert "max_jump" in out and "threshold       0.2" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["list", "trackers", "nope"], "unknown tracker 'nope'"),
+    (["list", "envs", "mot_bench/Tracking-v0"], "environments take no --param"),
+])
+def test_list_one_plugin_bad_names_are_one_line_errors(argv, message, capsys):
+    from mot_bench.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
 def test_bundled_detectors_come_from_entry_points():
     found = plugins.available("detectors")
     assert {"oracle", "file", "hog"} <= set(found)

@@ -1,24 +1,54 @@
-"""``mot-bench list``: every tracker, detector, OOD scorer and environment, one line each."""
+"""``mot-bench list``: every tracker, detector, OOD scorer and environment, one line each; or one plug-in in full."""
 from __future__ import annotations
 
 import argparse
+import inspect
 
 from mot_bench import plugins
+from mot_bench.errors import ConfigError
+
+PLUGIN_KINDS = ("trackers", "detectors", "ood_scorers")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "list",
         help="list trackers, detectors, OOD scorers and environments",
-        description="List the registered plug-ins (bundled and installed through entry points) and environments.",
+        description="List the registered plug-ins (bundled and installed through entry points) and environments. "
+                    "With a kind and a name, print that plug-in's documentation and the --param names it takes, "
+                    "with their defaults.",
     )
-    p.add_argument("kind", nargs="?", choices=["trackers", "detectors", "ood_scorers", "envs"],
-                   help="only this kind")
+    p.add_argument("kind", nargs="?", choices=[*PLUGIN_KINDS, "envs"], help="only this kind")
+    p.add_argument("name", nargs="?", help="one plug-in of that kind (a registered name or module:Class)")
     p.set_defaults(func=main)
+
+
+def describe(kind: str, name: str) -> str:
+    """A plug-in's full docstring and its constructor's hyper-parameters (what ``--param`` accepts)."""
+    spec = plugins.resolve(kind, name)
+    cls = spec.load()
+    lines = [f"{spec.name}  ({spec.target}, {spec.origin})", ""]
+    doc = inspect.getdoc(cls)
+    if doc:
+        lines += [doc, ""]
+    params = plugins.parameters_of(cls)
+    option = "--detector-param" if kind == "detectors" else "--param"
+    lines.append(f"parameters ({option} NAME=VALUE):" if params else "parameters: none")
+    width = max((len(n) for n in params), default=0)
+    for pname, param in params.items():
+        default = "(required)" if param.default is inspect.Parameter.empty else repr(param.default)
+        lines.append(f"  {pname:<{width}}  {default}")
+    return "\n".join(lines)
 
 
 def main(args: argparse.Namespace) -> int:
     from mot_bench.envs import ENV_IDS
+
+    if args.name is not None:
+        if args.kind == "envs":
+            raise ConfigError("list envs NAME: environments take no --param; 'mot-bench list envs' lists them")
+        print(describe(args.kind, args.name))
+        return 0
 
     kinds = [args.kind] if args.kind else ["trackers", "detectors", "ood_scorers", "envs"]
     for kind in kinds:
