@@ -105,6 +105,11 @@ class VMFTracker(Tracker):
             against each track's last box and embedding (ours: the thesis keeps only frame t-1, so every missed
             detection would end a track; set false for the thesis' exact scheme).
         lost_threshold: minimum equation-14 similarity for that second stage (ours, 0.6).
+        max_jump: an absolute motion gate (ours; unset, the default, is the thesis' eq. 14 alone): a track may
+            take a detection only if the box centre moved at most this many of the track's box heights per frame
+            since the track was last seen. Eq. 14's position term is min-max normalised within each frame, so it
+            ranks pairs but never rules one out: on its own, a track whose person was missed can take a
+            detection anywhere in the frame. Applies to the t-1 and lost-track matches, not to eq. 13.
         threads: torch CPU threads of the per-frame embedding (ours; 0, the default: the process's own count,
             i.e. every core, or C // N inside a ``--workers N`` pool, so workers never oversubscribe; unloaded
             2 cores embed 1.8x faster with 2 threads than with 1, see BENCHMARKS.md, but on a machine busy with
@@ -126,6 +131,7 @@ class VMFTracker(Tracker):
         lost_threshold: float = 0.6,
         ood: str = "maxcos",
         ood_threshold: float | None = None,
+        max_jump: float | None = None,
         threads: int = 0,
     ) -> None:
         if not 0.0 <= threshold <= 1.0:
@@ -137,6 +143,8 @@ class VMFTracker(Tracker):
         if ood_threshold is not None and ood != "vos":
             what = "is thresholded by reid_min_cos" if ood == "maxcos" else "has no threshold"
             raise ConfigError(f"ood_threshold applies to ood=vos only; ood={ood} {what}")
+        if max_jump is not None and not max_jump > 0:
+            raise ConfigError(f"max_jump must be a positive number of box heights per frame, got {max_jump}")
         if threads < 0:
             raise ConfigError(f"threads must be >= 0 (0: the process's torch threads), got {threads}")
         from mot_bench.reid.embed import load_encoder
@@ -148,6 +156,7 @@ class VMFTracker(Tracker):
         self.memory = int(memory)
         self.lost_matching = bool(lost_matching)
         self.lost_threshold = float(lost_threshold)
+        self.max_jump = None if max_jump is None else float(max_jump)
         path = tracking_model_path(encoder, self.fold)
         self.encoder = load_encoder(path)
         self.identities = encoder_identities(self.encoder)
@@ -193,6 +202,19 @@ class VMFTracker(Tracker):
         span = dist.max() - dist.min()
         position = (dist.max() - dist) / span if span > 0 else np.ones_like(dist)
         return appearance * position
+
+    def _assign(self, sim: np.ndarray, det_boxes: np.ndarray, tracks: list[_Track], threshold: float) -> list[tuple[int, int]]:
+        """Hungarian on eq. 14, keeping pairs at or above ``threshold`` and, with ``max_jump``, inside the gate."""
+        if self.max_jump is not None:
+            dc = det_boxes[:, :2] + det_boxes[:, 2:4] / 2
+            tb = np.stack([tr.box for tr in tracks])
+            tc = tb[:, :2] + tb[:, 2:4] / 2
+            gaps = np.array([self._frame - tr.last_frame for tr in tracks], dtype=np.float64)
+            jump = np.sqrt(((dc[:, None, :] - tc[None, :, :]) ** 2).sum(axis=2))
+            allowed = jump <= self.max_jump * tb[None, :, 3] * gaps[None, :]
+            sim = np.where(allowed, sim, -1.0)  # a gated pair can neither be kept nor take a detection from another
+        rows, cols = linear_sum_assignment(-sim)
+        return [(int(r), int(c)) for r, c in zip(rows, cols) if sim[r, c] >= threshold and sim[r, c] >= 0.0]
 
     def known_identities(self) -> np.ndarray | None:
         """The encoder's identities (the gallery of eq. 13), None for an encoder without identities."""
@@ -245,10 +267,8 @@ class VMFTracker(Tracker):
         if previous and len(dets):
             sim = self.similarity(emb, boxes, np.stack([p.embedding for p in previous]),
                                   np.stack([p.box for p in previous]))
-            rows, cols = linear_sum_assignment(-sim)
-            for r, c in zip(rows, cols):
-                if sim[r, c] >= self.threshold:
-                    matched_det[int(r)] = previous[int(c)]
+            for r, c in self._assign(sim, boxes, previous, self.threshold):
+                matched_det[r] = previous[c]
         continuing = {id(tr) for tr in matched_det.values()}
         self._lost.extend(tr for tr in previous if id(tr) not in continuing)
         self._lost = [tr for tr in self._lost if t - tr.last_frame <= self.memory]
@@ -260,12 +280,10 @@ class VMFTracker(Tracker):
             lost = self._lost
             sim = self.similarity(emb[unmatched], boxes[unmatched], np.stack([tr.embedding for tr in lost]),
                                   np.stack([tr.box for tr in lost]))
-            rows, cols = linear_sum_assignment(-sim)
             taken = []
-            for r, c in zip(rows, cols):
-                if sim[r, c] >= self.lost_threshold:
-                    matched_det[unmatched[int(r)]] = lost[int(c)]
-                    taken.append(lost[int(c)])
+            for r, c in self._assign(sim, boxes[unmatched], lost, self.lost_threshold):
+                matched_det[unmatched[r]] = lost[c]
+                taken.append(lost[c])
             self._lost = [tr for tr in lost if all(tr is not x for x in taken)]
             unmatched = [i for i in range(len(dets)) if i not in matched_det]
         if self.reid and unmatched and self._lost:

@@ -91,3 +91,33 @@ def test_needs_frames(model_dir):
     assert VMFTracker.needs_frames
     out = TrackUpdate.coerce(tracker.update(np.zeros((0, 5)), np.zeros((40, 40, 3), np.uint8)))
     assert out.tracks.shape == (0, 5) and out.identity.shape == (0,) and out.id_score.shape == (0,)
+
+
+def _jump_ids(model_dir, xs: list[float | None], **params) -> list[int | None]:
+    """Track ids of one person drawn at x = xs[k] in frame k + 1 (None: not detected that frame)."""
+    tracker = VMFTracker(encoder=str(model_dir), reid=False, min_score=0.0, **params)
+    tracker.reset(None)
+    rng = np.random.default_rng(0)
+    person = rng.integers(0, 255, size=(40, 20, 3), dtype=np.uint8)
+    ids: list[int | None] = []
+    for x in xs:
+        frame = np.full((140, 400, 3), 90, np.uint8)
+        dets = np.zeros((0, 5))
+        if x is not None:
+            frame[50:90, int(x):int(x) + 20] = person  # the same pixels wherever it is: appearance cos = 1
+            dets = np.array([[x, 50.0, 20.0, 40.0, 1.0]])
+        tracks = TrackUpdate.coerce(tracker.update(dets, frame)).tracks
+        ids.append(int(tracks[0, 0]) if len(tracks) else None)
+    return ids
+
+
+def test_max_jump_gates_what_equation_14_alone_lets_through(model_dir):
+    """Eq. 14's min-max position term cannot rule a pair out: a lone track takes a detection 7 heights away."""
+    assert _jump_ids(model_dir, [10, 290]) == [1, 1]  # the thesis' scheme: any jump is a continuation
+    assert _jump_ids(model_dir, [10, 290], max_jump=1.0) == [1, 2]  # 7 box heights in a frame: a new track
+    assert _jump_ids(model_dir, [10, 40], max_jump=1.0) == [1, 1]  # 0.75 heights: the same person
+    # a lost track's gate grows with the frames it was not seen (lost-track stage; eq. 13 is off here)
+    assert _jump_ids(model_dir, [10, None, None, 110], max_jump=1.0) == [1, None, None, 1]  # 2.5 of 3 allowed
+    assert _jump_ids(model_dir, [10, None, None, 170], max_jump=1.0) == [1, None, None, 2]  # 4 of 3 allowed
+    with pytest.raises(ConfigError, match="max_jump must be a positive number"):
+        VMFTracker(encoder=str(model_dir), max_jump=0.0)
