@@ -30,6 +30,7 @@ from scipy.optimize import linear_sum_assignment
 from mot_bench.data.patches import crop_patch
 from mot_bench.data.sequence import SequenceInfo
 from mot_bench.errors import ConfigError
+from mot_bench.geometry import centre_distances
 from mot_bench.tracker import Tracker, TrackUpdate
 
 OOD_MODES = ("none", "maxcos", "vos")
@@ -196,9 +197,7 @@ class VMFTracker(Tracker):
     def similarity(det_emb: np.ndarray, det_boxes: np.ndarray, trk_emb: np.ndarray, trk_boxes: np.ndarray) -> np.ndarray:
         """Equation 14 for every (detection, track) pair: (N, P) in [0, 1]."""
         appearance = (det_emb @ trk_emb.T + 1.0) / 2.0
-        dc = det_boxes[:, :2] + det_boxes[:, 2:4] / 2
-        tc = trk_boxes[:, :2] + trk_boxes[:, 2:4] / 2
-        dist = np.sqrt(((dc[:, None, :] - tc[None, :, :]) ** 2).sum(axis=2))
+        dist = centre_distances(det_boxes, trk_boxes)
         span = dist.max() - dist.min()
         position = (dist.max() - dist) / span if span > 0 else np.ones_like(dist)
         return appearance * position
@@ -206,12 +205,9 @@ class VMFTracker(Tracker):
     def _assign(self, sim: np.ndarray, det_boxes: np.ndarray, tracks: list[_Track], threshold: float) -> list[tuple[int, int]]:
         """Hungarian on eq. 14, keeping pairs at or above ``threshold`` and, with ``max_jump``, inside the gate."""
         if self.max_jump is not None:
-            dc = det_boxes[:, :2] + det_boxes[:, 2:4] / 2
-            tb = np.stack([tr.box for tr in tracks])
-            tc = tb[:, :2] + tb[:, 2:4] / 2
+            track_boxes = np.stack([tr.box for tr in tracks])
             gaps = np.array([self._frame - tr.last_frame for tr in tracks], dtype=np.float64)
-            jump = np.sqrt(((dc[:, None, :] - tc[None, :, :]) ** 2).sum(axis=2))
-            allowed = jump <= self.max_jump * tb[None, :, 3] * gaps[None, :]
+            allowed = centre_distances(det_boxes, track_boxes) <= self.max_jump * track_boxes[None, :, 3] * gaps[None, :]
             sim = np.where(allowed, sim, -1.0)  # a gated pair can neither be kept nor take a detection from another
         rows, cols = linear_sum_assignment(-sim)
         return [(int(r), int(c)) for r, c in zip(rows, cols) if sim[r, c] >= threshold and sim[r, c] >= 0.0]

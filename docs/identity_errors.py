@@ -24,13 +24,9 @@ from scipy.optimize import linear_sum_assignment
 
 from mot_bench.data.sequence import GroundTruth, Tracks
 from mot_bench.data.specs import load_dataset
-from mot_bench.geometry import iou_matrix
+from mot_bench.geometry import centre_distances, iou_matrix
 from mot_bench.protocol import cells
 from mot_bench.runner import RunSpec, run_cell
-
-
-def _centre(box: np.ndarray) -> np.ndarray:
-    return box[:2] + box[2:4] / 2
 
 
 def classify(gt: GroundTruth, tracks: Tracks, counts: Counter, jumps: dict[str, list[float]],
@@ -53,7 +49,7 @@ def classify(gt: GroundTruth, tracks: Tracks, counts: Counter, jumps: dict[str, 
             tid, person, box = int(tracks.ids[t_rows[r]]), int(gt.ids[g_rows[c]]), tracks.boxes[t_rows[r]]
             if tid in person_of_track:
                 seen, before = last_box[tid]
-                jump = float(np.linalg.norm(_centre(box) - _centre(before)) / box[3] / max(int(t) - seen, 1))
+                jump = float(centre_distances(box, before)[0, 0] / box[3] / max(int(t) - seen, 1))
                 kind = "continuation" if person_of_track[tid] == person else "transfer"
                 counts[kind] += 1
                 jumps[kind].append(jump)

@@ -74,3 +74,12 @@ def xywh_to_xyxy(boxes: np.ndarray) -> np.ndarray:
 def xyxy_to_xywh(boxes: np.ndarray) -> np.ndarray:
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     return np.column_stack([boxes[:, 0], boxes[:, 1], boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]])
+
+
+def centre_distances(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
+    """(N, M) Euclidean distances between the box centres of a and b, in pixels."""
+    a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
+    ac = a[:, :2] + a[:, 2:4] / 2
+    bc = b[:, :2] + b[:, 2:4] / 2
+    return np.sqrt(((ac[:, None, :] - bc[None, :, :]) ** 2).sum(axis=2))

@@ -56,3 +56,13 @@ def test_ioa_is_fraction_of_first_box_covered() -> None:
     regions = np.array([[5, 0, 100, 100], [0, 0, 4, 10], [-50, -50, 200, 200]], dtype=float)
     np.testing.assert_allclose(ioa_matrix(box, regions), [[0.5, 0.4, 1.0]])
     assert ioa_matrix(np.array([[0, 0, 0, 5.0]]), regions).tolist() == [[0.0, 0.0, 0.0]]
+
+
+def test_centre_distances_by_hand():
+    from mot_bench.geometry import centre_distances
+
+    a = np.array([[0, 0, 2, 2], [10, 0, 2, 4.0]])  # centres (1, 1), (11, 2)
+    b = np.array([[4, 4, 2, 0.0]])  # centre (5, 4)
+    np.testing.assert_allclose(centre_distances(a, b), [[5.0], [np.hypot(6, 2)]])
+    assert centre_distances(np.zeros((0, 4)), b).shape == (0, 1)
+    np.testing.assert_allclose(centre_distances(a[0], a[0]), [[0.0]])  # one box as a flat row

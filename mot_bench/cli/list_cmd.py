@@ -50,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
         print(describe(args.kind, args.name))
         return 0
 
-    kinds = [args.kind] if args.kind else ["trackers", "detectors", "ood_scorers", "envs"]
+    kinds = [args.kind] if args.kind else [*PLUGIN_KINDS, "envs"]
     for kind in kinds:
         print(f"{kind.replace('_', ' ')}:")
         if kind == "envs":
