@@ -264,6 +264,7 @@ def test_real_pets_video() -> None:
 
 def test_ffmpeg_stays_quiet_when_cv2_wrote_a_video_before_mot_bench_read_one(tmp_path: Path) -> None:
     """OpenCV reads FFmpeg's log level once, at its first FFmpeg use: importing the package must be enough."""
+    import os
     import subprocess
     import sys
 
@@ -276,7 +277,7 @@ def test_ffmpeg_stays_quiet_when_cv2_wrote_a_video_before_mot_bench_read_one(tmp
         f" '--output', {str(tmp_path / 'out')!r}]))\n"
     )
     (tmp_path / "bad.mp4").write_bytes(bytes(range(256)) * 64)
-    env = {k: v for k, v in __import__("os").environ.items() if k != "OPENCV_FFMPEG_LOGLEVEL"}
+    env = {k: v for k, v in os.environ.items() if k != "OPENCV_FFMPEG_LOGLEVEL"}
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120)
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     assert done.returncode == 2, done.stderr
