@@ -24,6 +24,7 @@ from scipy.optimize import linear_sum_assignment
 
 from mot_bench.data.sequence import GroundTruth, Tracks
 from mot_bench.data.specs import load_dataset
+from mot_bench.errors import MotBenchError
 from mot_bench.geometry import centre_distances, iou_matrix
 from mot_bench.protocol import cells
 from mot_bench.runner import RunSpec, run_cell
@@ -64,6 +65,13 @@ def classify(gt: GroundTruth, tracks: Tracks, counts: Counter, jumps: dict[str, 
 
 
 def main() -> None:
+    try:
+        _main()
+    except MotBenchError as exc:  # a bad tracker, parameter or dataset: one line, as the CLI prints it
+        raise SystemExit(f"identity_errors: error: {exc}") from None
+
+
+def _main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tracker", required=True)
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")

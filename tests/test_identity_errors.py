@@ -47,3 +47,11 @@ def test_a_box_off_every_person_is_not_classified_and_jumps_divide_by_the_gap():
     identity_errors.classify(gt, tracks, counts, jumps, {})
     assert counts == Counter(first_track_of_person=1, continuation=1)
     np.testing.assert_allclose(jumps["continuation"], [20 / 20 / 2])  # 20 px in 2 frames, 20 px high
+
+
+def test_a_bad_tracker_is_a_one_line_exit(monkeypatch):
+    import pytest
+
+    monkeypatch.setattr("sys.argv", ["identity_errors.py", "--tracker", "nope", "--dataset", "synthetic:tiny"])
+    with pytest.raises(SystemExit, match=r"^identity_errors: error: unknown tracker 'nope'"):
+        identity_errors.main()

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from mot_bench.data.sequence import ArrayFrames, Dataset, GroundTruth, Sequence, SequenceInfo
 from mot_bench.reid import data as reid_data

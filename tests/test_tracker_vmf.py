@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mot_bench.data.patches import extract_patches
-from mot_bench.data.sequence import Dataset, GroundTruth, Sequence
+from mot_bench.data.sequence import Dataset, Sequence
 from mot_bench.errors import ConfigError
 from mot_bench.protocol import Cell
 from mot_bench.reid.train import TrainSettings, train_model

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
 
 from mot_bench.errors import ConfigError
 

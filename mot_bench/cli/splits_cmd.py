@@ -5,7 +5,6 @@ import argparse
 import json
 from typing import Any
 
-from mot_bench.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction) -> None:

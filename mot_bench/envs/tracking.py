@@ -434,7 +434,7 @@ class TrackingEnv(gym.Env):
     # --- stepping ------------------------------------------------------------------------------------
 
     def step(self, action: Any):
-        seq = self.sequence
+        self.sequence  # noqa: B018 - the property raises ResetNeeded before the first reset()
         if self._t > self._length:
             raise gym.error.ResetNeeded("the episode is over; call reset()")
         ids, boxes, rev, labels = self._parse_action(action)
