@@ -2,7 +2,7 @@
 PyTorch on the same network, and the time of one training step (a batch of 16 crops of 256x384).
 
 Run: ``python -m pytest benchmarks/bench_detector.py --benchmark-only`` (fps = 1 / mean time). An epoch of the
-default schedule on fold 0 is 58 such steps plus rendering and augmenting the crops and the validation pass;
+default schedule on fold 0 is 58 such steps (bfloat16 autocast) plus rendering and augmenting the crops and the validation pass;
 the measured epoch times are in the checkpoint's ``history.json`` (``seconds``).
 Uses the committed fold-0 checkpoint when present (the same architecture either way), else an untrained network.
 """
@@ -16,7 +16,7 @@ from mot_bench.detection.checkpoint import committed_path, load_detector
 from mot_bench.detection.loss import detection_loss
 from mot_bench.detection.model import CenterNetSmall
 from mot_bench.detection.predict import Predictor
-from mot_bench.detection.targets import encode
+from mot_bench.detection.targets import BatchTargets, encode
 from mot_bench.reid.checkpoint import CheckpointError
 
 FRAME_HW = (360, 640)
@@ -51,27 +51,29 @@ def test_detector_fps_640x360(benchmark, network, frame, threads):
     benchmark.extra_info["threads"] = threads
 
 
-def test_training_step_batch16_256x384(benchmark):
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_training_step_batch16_256x384(benchmark, precision):
+    """One optimiser step as the trainer takes it (channels-last, the loss in float32), float32 against bfloat16
+    autocast: compare the two rows' means (bf16 is the trainer's default)."""
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    model = CenterNetSmall()
+    model = CenterNetSmall().to(memory_format=torch.channels_last)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
-    x = torch.rand(16, 3, 256, 384)
+    x = torch.rand(16, 3, 256, 384).contiguous(memory_format=torch.channels_last)
     t = encode(np.array([[50.0, 40.0, 25.0, 60.0], [200.0, 100.0, 30.0, 70.0]]), (256, 384))
-    heat = torch.from_numpy(np.stack([t.heatmap] * 16))[:, None]
-    batch = torch.arange(16).repeat_interleave(len(t.index))
-    index = torch.from_numpy(np.tile(t.index, 16))
-    size = torch.from_numpy(np.tile(t.size, (16, 1)))
-    offset = torch.from_numpy(np.tile(t.offset, (16, 1)))
+    targets = BatchTargets.collate([t] * 16)
 
     def step() -> float:
-        loss, _ = detection_loss(*model(x), heat, batch, index, size, offset)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+            out = model(x)
+        loss, _ = detection_loss(*out, targets)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
         return loss.item()
 
     assert np.isfinite(benchmark.pedantic(step, rounds=3, iterations=1, warmup_rounds=1))
+    benchmark.extra_info["precision"] = precision
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,7 @@ PACKAGED_BOARD = Path(__file__).resolve().parent.parent / "leaderboards"
 # tracking columns and count keys: derived from the metric families (mot_bench.metrics.families)
 TASK_KEYS = {
     "tracking": display_keys("leaderboard"),
-    "detection": ("AP",),
+    "detection": ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible"),
     "reid": ("mAP", "Rank-1", "Rank-20", "MeanDirection"),
     "ood": ("AUC-PR", "AUROC", "AUPR-OUT", "FPR95"),
 }
@@ -98,7 +98,7 @@ def register_task(task: str, runner: Callable[[dict[str, Any], str, Any, int], T
 def _load_task_runners() -> None:
     import importlib
 
-    for module in ("mot_bench.reid.board", "mot_bench.ood.board"):
+    for module in ("mot_bench.reid.board", "mot_bench.ood.board", "mot_bench.detection.board"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:

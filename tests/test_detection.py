@@ -8,10 +8,10 @@ import torch
 from mot_bench.data.sequence import Detections, GroundTruth
 from mot_bench.detection.decode import nms, peaks
 from mot_bench.detection.evaluate import concat_sequences, detection_scores
-from mot_bench.detection.loss import detection_loss, focal_loss
+from mot_bench.detection.loss import cell_boxes, detection_loss, focal_loss, giou_loss
 from mot_bench.detection.model import STRIDE, CenterNetSmall
 from mot_bench.detection.predict import Predictor, frames_to_tensor
-from mot_bench.detection.targets import encode, gaussian_radius
+from mot_bench.detection.targets import ALPHA, BatchTargets, encode, gaussian_radii
 from mot_bench.errors import ConfigError
 from mot_bench.metrics.ap import average_precision
 
@@ -31,10 +31,45 @@ def _dense(t, shape):
     return torch.from_numpy(size.reshape(1, 2, ho, wo)), torch.from_numpy(off.reshape(1, 2, ho, wo))
 
 
-def test_gaussian_radius_grows_with_the_box_and_is_zero_for_tiny_boxes():
-    assert gaussian_radius(0.5, 0.5) == 0
-    radii = [gaussian_radius(h, h / 2) for h in (4, 8, 16, 32)]
-    assert radii == sorted(radii) and radii[-1] > radii[0] >= 0
+def _exact_heads(t, shape):
+    """(Log-)size / offset maps under which every regression cell decodes to the box it learns."""
+    ho, wo = shape
+    size = np.zeros((2, ho * wo), np.float32)
+    off = np.zeros((2, ho * wo), np.float32)
+    b = t.reg_box
+    size[:, t.reg_index] = np.log(np.stack([b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]]))
+    off[0, t.reg_index] = (b[:, 0] + b[:, 2]) / 2 - t.reg_index % wo
+    off[1, t.reg_index] = (b[:, 1] + b[:, 3]) / 2 - t.reg_index // wo
+    return torch.from_numpy(size.reshape(1, 2, ho, wo)), torch.from_numpy(off.reshape(1, 2, ho, wo))
+
+
+def test_gaussian_radii_follow_the_box_aspect_and_are_zero_for_tiny_boxes():
+    assert gaussian_radii(0.5, 0.5, ALPHA) == (0, 0)
+    ry, rx = gaussian_radii(16, 6, ALPHA)
+    assert ry > rx > 0  # a standing person's heatmap is tall (TTFNet), not round (CornerNet)
+    radii = [gaussian_radii(h, h / 2, ALPHA) for h in (4, 8, 16, 32)]
+    assert radii == sorted(radii) and radii[-1] > radii[0]
+
+
+def test_every_person_has_regression_cells_weighted_to_its_log_area_and_the_smaller_wins_overlaps():
+    boxes = np.array([[100.0, 40.0, 40.0, 100.0], [110.0, 60.0, 16.0, 40.0], [300.0, 200.0, 20.0, 48.0]])
+    t = encode(boxes, (368, 640))
+    owners = {tuple(np.round(b * 4, 3)) for b in t.reg_box}
+    assert owners == {(x, y, x + w, y + h) for x, y, w, h in boxes}  # each box is learnt somewhere
+    assert set(t.index) <= set(t.reg_index)  # the peak cells regress their own box ...
+    small_peak = t.index[1]
+    np.testing.assert_allclose(t.reg_box[t.reg_index == small_peak][0] * 4, [110, 60, 126, 100])  # ... smaller wins
+    third = np.all(np.isclose(t.reg_box * 4, [300, 200, 320, 248]), axis=1)
+    assert t.reg_weight[third].sum() == pytest.approx(np.log(20 * 48), rel=1e-5)  # sum of G / sum(G) * log(area)
+    assert np.all(t.reg_weight > 0)
+
+
+def test_giou_is_zero_for_equal_boxes_and_grows_with_the_gap():
+    a = torch.tensor([[0.0, 0.0, 2.0, 4.0]] * 3)
+    b = torch.tensor([[0.0, 0.0, 2.0, 4.0], [1.0, 0.0, 3.0, 4.0], [10.0, 0.0, 12.0, 4.0]])
+    loss = giou_loss(a, b)
+    assert float(loss[0]) == pytest.approx(0.0, abs=1e-6)
+    assert 0 < float(loss[1]) < 1 < float(loss[2]) < 2
 
 
 def test_targets_decode_back_to_the_boxes_including_ones_cut_by_the_border():
@@ -63,10 +98,14 @@ def test_focal_loss_is_small_for_the_right_map_and_large_for_a_wrong_one():
     right = focal_loss(_logit(t.heatmap[None, None] * 0.999), target)
     wrong = focal_loss(torch.full_like(target, -2.19), target)
     assert 0 < float(right) < float(wrong) / 10
-    size, off = _dense(t, t.heatmap.shape)
-    total, parts = detection_loss(_logit(t.heatmap[None, None]), size, off, target, torch.zeros(1, dtype=torch.long),
-                                  torch.from_numpy(t.index), torch.from_numpy(t.size), torch.from_numpy(t.offset))
-    assert parts["size"] == 0.0 and parts["offset"] == 0.0 and float(total) == pytest.approx(parts["heatmap"])
+    size, off = _exact_heads(t, t.heatmap.shape)
+    batch = BatchTargets.collate([t])
+    total, parts = detection_loss(_logit(t.heatmap[None, None]), size, off, batch)
+    assert parts["box"] == pytest.approx(0.0, abs=1e-5)
+    assert float(total) == pytest.approx(parts["heatmap"], abs=1e-4)
+    np.testing.assert_allclose(cell_boxes(size, off, batch.reg_batch, batch.reg_index).numpy(), t.reg_box, atol=1e-4)
+    _, worse = detection_loss(_logit(t.heatmap[None, None]), size + 0.3, off, batch)
+    assert worse["box"] > 0.1
 
 
 def test_nms_keeps_the_best_of_near_duplicates_and_distinct_boxes():

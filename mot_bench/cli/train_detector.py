@@ -28,6 +28,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--val-step", type=int, default=d.val_step, metavar="N",
                    help=f"validate on every N-th annotated frame of the validation videos (default {d.val_step})")
     g.add_argument("--no-augment", action="store_true", help="no scale / flip / colour augmentation (centre crops)")
+    g.add_argument("--no-ema", action="store_true",
+                   help="validate and keep the raw weights, not their moving average (mot_bench.detection.ema)")
+    g.add_argument("--precision", choices=("bf16", "fp32"), default=d.precision,
+                   help="forward pass under bfloat16 autocast (about 3x faster on CPUs with AVX-512 BF16/AMX; the "
+                        f"loss and the weights stay float32) or all float32 (default {d.precision})")
 
 
 def _parse_crop(text: str) -> tuple[int, int]:
@@ -49,7 +54,7 @@ def settings_from_args(args: argparse.Namespace) -> Any:
         lr=args.lr if args.lr is not None else d.lr, lr_step=args.lr_step if args.lr_step is not None else d.lr_step,
         lr_gamma=args.lr_gamma if args.lr_gamma is not None else d.lr_gamma, seed=args.seed, threads=args.threads,
         device=args.device, frame_step=args.frame_step, crop_height=h, crop_width=w, val_step=args.val_step,
-        augment=not args.no_augment,
+        augment=not args.no_augment, precision=args.precision, ema=not args.no_ema,
     ).check()
 
 
@@ -60,9 +65,11 @@ def canonical_command(args: argparse.Namespace, s: Any, out: Path) -> str:
              "--epochs", str(s.epochs), "--batch-size", str(s.batch_size), "--lr", f"{s.lr:g}",
              "--lr-step", str(s.lr_step), "--lr-gamma", f"{s.lr_gamma:g}", "--seed", str(s.seed),
              "--threads", str(s.threads), "--frame-step", str(s.frame_step), "--crop", f"{s.crop_height}x{s.crop_width}",
-             "--val-step", str(s.val_step)]
+             "--val-step", str(s.val_step), "--precision", s.precision]
     if not s.augment:
         parts.append("--no-augment")
+    if not s.ema:
+        parts.append("--no-ema")
     return finish_command(parts, s, args, out)
 
 

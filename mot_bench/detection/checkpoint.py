@@ -34,7 +34,7 @@ def committed_path(name: str, fold: int) -> Path:
 
 
 def save_weights(path: Path, model: torch.nn.Module) -> None:
-    write_bytes_atomic(path, torch_bytes({k: v.detach().cpu() for k, v in model.state_dict().items()}))
+    write_bytes_atomic(path, torch_bytes({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}))
 
 
 def save_checkpoint(folder: Path, weights: dict[str, torch.Tensor], config: dict[str, Any]) -> None:

@@ -40,6 +40,14 @@ def frame_refs(dataset: Dataset, names: list[str], step: int, offset: int = 0) -
     return [FrameRef(n, f) for n in names for f in annotated_frames(dataset[n], step, offset)]
 
 
+def decode_in_order(dataset: Dataset, refs: list[FrameRef]) -> list[np.ndarray]:
+    """The frames of ``refs`` (in video, then frame order, as :func:`frame_refs` makes them), decoded up front:
+    a video decodes (a synthetic one renders) fast forwards and slowly at random positions (fold 0: about
+    3 ms a frame in order, 60 ms shuffled), and an epoch visits its frames shuffled. An epoch's frames at the
+    default ``--frame-step`` 7 take about 640 MB."""
+    return [dataset[r.sequence].frame(r.frame) for r in refs]
+
+
 def sample_generator(seed: int, epoch: int, index: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, int(epoch), int(index)])))
 

@@ -15,7 +15,9 @@ WIDTHS = ("small",)  # the keys of mot_bench.detection.model.WIDTHS
 
 # Settings that must agree between an interrupted run and its --resume (epochs may grow).
 RESUME_KEYS = ("width", "batch_size", "lr", "lr_step", "lr_gamma", "weight_decay", "seed", "frame_step",
-               "crop_height", "crop_width", "val_step", "augment", "dataset", "fold", "learning", "validation")
+               "crop_height", "crop_width", "val_step", "augment", "precision", "ema", "dataset", "fold", "learning",
+               "validation")
+PRECISIONS = ("bf16", "fp32")
 
 
 @dataclass
@@ -23,10 +25,10 @@ class DetectorSettings:
     """Everything that decides the trained weights (and the validation that picks the kept epoch)."""
 
     width: str = "small"
-    epochs: int = 18
+    epochs: int = 24
     batch_size: int = 16
     lr: float = 2e-3
-    lr_step: int = 9
+    lr_step: int = 16
     lr_gamma: float = 0.1
     weight_decay: float = 0.0
     seed: int = 0
@@ -37,12 +39,15 @@ class DetectorSettings:
     crop_width: int = 384
     val_step: int = 10
     augment: bool = True
+    precision: str = "bf16"
+    ema: bool = True
 
     def check(self) -> "DetectorSettings":
         raise_first_failure([
             (self.width in WIDTHS, f"--width must be one of {', '.join(WIDTHS)}, got {self.width!r}"),
             *schedule_checks(self, "batch norm"),  # the schedule checks every trainer shares (reid.schedule)
             (self.frame_step >= 1, f"--frame-step must be >= 1, got {self.frame_step}"),
+            (self.precision in PRECISIONS, f"--precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}"),
             (self.val_step >= 1, f"--val-step must be >= 1, got {self.val_step}"),
             (self.crop_height >= PAD_MULTIPLE and self.crop_height % PAD_MULTIPLE == 0
              and self.crop_width >= PAD_MULTIPLE and self.crop_width % PAD_MULTIPLE == 0,

@@ -28,11 +28,12 @@ from mot_bench.data.sequence import Dataset
 from mot_bench.detection import data as D
 from mot_bench.detection.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.detection.checkpoint import BEST, FORMAT, FORMAT_VERSION, load_weights, save_checkpoint, save_weights
+from mot_bench.detection.ema import WeightAverage
 from mot_bench.detection.evaluate import frames_ap
 from mot_bench.detection.loss import detection_loss
 from mot_bench.detection.model import STRIDE, CenterNetSmall
 from mot_bench.detection.predict import Predictor
-from mot_bench.detection.targets import encode
+from mot_bench.detection.targets import BatchTargets, encode
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.reid.checkpoint import HISTORY, RESUME, CheckpointError, library_versions, load_training_state
@@ -50,27 +51,21 @@ def _stderr(message: str) -> None:
     tqdm.write(message, file=sys.stderr)
 
 
-def batch_targets(dataset: Dataset, refs: list[D.FrameRef], indices: list[int], s: DetectorSettings, epoch: int
-                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Images (B, 3, h, w), heatmaps (B, 1, h/4, w/4), and the (image, cell, size, offset) of every person."""
-    images, heats, batch, index, size, offset = [], [], [], [], [], []
-    for b, i in enumerate(indices):
+def batch_targets(dataset: Dataset, refs: list[D.FrameRef], frames: list[np.ndarray], indices: list[int],
+                  s: DetectorSettings, epoch: int) -> tuple[torch.Tensor, BatchTargets]:
+    """Images (B, 3, h, w), channels-last (oneDNN's fast layout for CPU convolutions), and their targets;
+    ``frames[i]`` is the decoded frame of ``refs[i]``."""
+    images, targets = [], []
+    for i in indices:
         ref = refs[i]
         seq = dataset[ref.sequence]
         rng = D.sample_generator(s.seed, epoch, i)
-        crop, boxes = D.augmented_crop(seq.frame(ref.frame), D.gt_boxes(seq, ref.frame),
-                                       (s.crop_height, s.crop_width), rng, s.augment)
-        t = encode(boxes, crop.shape[:2])
+        crop, boxes = D.augmented_crop(frames[i], D.gt_boxes(seq, ref.frame), (s.crop_height, s.crop_width), rng,
+                                       s.augment)
         images.append(crop)
-        heats.append(t.heatmap)
-        batch.append(np.full(len(t.index), b, dtype=np.int64))
-        index.append(t.index)
-        size.append(t.size)
-        offset.append(t.offset)
-    x = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).to(torch.float32).div_(255.0).contiguous()
-    return (x, torch.from_numpy(np.stack(heats))[:, None], torch.from_numpy(np.concatenate(batch)),
-            torch.from_numpy(np.concatenate(index)), torch.from_numpy(np.concatenate(size)),
-            torch.from_numpy(np.concatenate(offset)))
+        targets.append(encode(boxes, crop.shape[:2]))
+    x = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).to(torch.float32).div_(255.0)
+    return x.contiguous(memory_format=torch.channels_last), BatchTargets.collate(targets)
 
 
 class Validation:
@@ -111,24 +106,28 @@ def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], v
     device = resolve_device(s.device)
     history: list[dict[str, Any]] = []
     with deterministic(s.seed, s.threads, s.device):
-        model = CenterNetSmall(s.width).to(device)
+        model = CenterNetSmall(s.width).to(device).to(memory_format=torch.channels_last)
         optimizer = torch.optim.Adam(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
         scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=s.lr_step, gamma=s.lr_gamma)
+        ema = WeightAverage(model) if s.ema else None
+        extra = {"ema": ema} if ema is not None else {}
         start = 0
         if resume:
-            start, history = _restore(out_dir, config, model, optimizer, scheduler)
+            start, history = _restore(out_dir, config, model, optimizer, scheduler, extra)
             log(f"resuming {out_dir / RESUME} after epoch {start}")
+        kept = ema.model if ema is not None else model  # the weights validated and kept
         for epoch in range(start, s.epochs):
-            record = _run_epoch(model, optimizer, scheduler, s, dataset, learning, epoch, val, progress, log)
+            record = _run_epoch(model, optimizer, scheduler, s, dataset, learning, epoch, val, progress, log, ema)
             history.append(record)
             if val is not None and record["AP"] >= max(h["AP"] for h in history):  # ties: the later epoch
-                save_weights(out_dir / BEST, model)
-            save_epoch_state(out_dir, config, Training(model, optimizer, scheduler), epoch, history, RESUME_KEYS)
-    return _finish(out_dir, model, config, history, val is not None)
+                save_weights(out_dir / BEST, kept)
+            save_epoch_state(out_dir, config, Training(model, optimizer, scheduler, extra), epoch, history,
+                             RESUME_KEYS)
+    return _finish(out_dir, kept, config, history, val is not None)
 
 
 def _restore(out_dir: Path, config: dict[str, Any], model: torch.nn.Module, optimizer: torch.optim.Optimizer,
-             scheduler: Any) -> tuple[int, list[dict[str, Any]]]:
+             scheduler: Any, extra: dict[str, Any]) -> tuple[int, list[dict[str, Any]]]:
     import json
 
     if not (out_dir / RESUME).is_file():
@@ -147,6 +146,8 @@ def _restore(out_dir: Path, config: dict[str, Any], model: torch.nn.Module, opti
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         torch.set_rng_state(state["torch_rng"])
+        for name, obj in extra.items():
+            obj.load_state_dict(state[name])
         history = json.loads(state["history_json"])
     except (KeyError, RuntimeError, ValueError, TypeError) as exc:
         raise CheckpointError(f"{out_dir / RESUME}: inconsistent training state ({type(exc).__name__})") from None
@@ -155,9 +156,10 @@ def _restore(out_dir: Path, config: dict[str, Any], model: torch.nn.Module, opti
 
 def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, scheduler: Any, s: DetectorSettings,
                dataset: Dataset, learning: list[str], epoch: int, val: Validation | None, progress: bool,
-               log: Callable[[str], None]) -> dict[str, Any]:
+               log: Callable[[str], None], ema: WeightAverage | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
     refs = D.frame_refs(dataset, learning, s.frame_step, epoch)
+    frames = D.decode_in_order(dataset, refs)
     perm = torch.randperm(len(refs), generator=epoch_generator(s.seed, epoch)).tolist()
     batches = [perm[i:i + s.batch_size] for i in range(0, len(perm), s.batch_size)]
     if len(batches) > 1 and len(batches[-1]) < 2:
@@ -165,19 +167,21 @@ def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, schedule
     lr = float(optimizer.param_groups[0]["lr"])
     device = next(model.parameters()).device
     model.train()
-    sums = {"loss": 0.0, "heatmap": 0.0, "size": 0.0, "offset": 0.0}
+    sums = {"loss": 0.0, "heatmap": 0.0, "box": 0.0}
     bar = tqdm(batches, desc=f"epoch {epoch + 1}/{s.epochs}", unit="batch", file=sys.stderr, disable=not progress,
                leave=False)
     for n, idx in enumerate(bar, 1):
-        x, heat, b, cells, size, offset = batch_targets(dataset, refs, idx, s, epoch)
-        out = model(x.to(device))
-        loss, parts = detection_loss(*out, heat.to(device), b.to(device), cells.to(device), size.to(device),
-                                     offset.to(device))
+        x, targets = batch_targets(dataset, refs, frames, idx, s, epoch)
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=s.precision == "bf16"):
+            out = model(x.to(device))
+        loss, parts = detection_loss(*out, targets.to(device))  # in float32 (the loss casts the outputs)
         if not torch.isfinite(loss):
             raise ConfigError(f"training diverged at epoch {epoch + 1} (loss {float(loss)}); lower --lr")
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
+        if ema is not None:
+            ema.update(model)
         sums["loss"] += loss.item()
         for k, v in parts.items():
             sums[k] += v
@@ -187,10 +191,10 @@ def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, schedule
                               **{k: v / max(len(batches), 1) for k, v in sums.items()}}
     record["train_seconds"] = time.perf_counter() - t0
     line = (f"epoch {epoch + 1}/{s.epochs} loss {record['loss']:.4f} (heatmap {record['heatmap']:.4f}, "
-            f"size {record['size']:.3f}, offset {record['offset']:.3f})")
+            f"box {record['box']:.3f})")
     if val is not None:
         t1 = time.perf_counter()
-        scores = val.ap(model)
+        scores = val.ap(ema.model if ema is not None else model)
         record.update({"AP": scores["AP"], "Precision": scores["Precision"], "Recall": scores["Recall"]})
         record["val_seconds"] = time.perf_counter() - t1
         line += f"  val AP@0.5 {100 * scores['AP']:.2f}%"
@@ -212,7 +216,7 @@ def _finish(out_dir: Path, model: CenterNetSmall, config: dict[str, Any], histor
         model.load_state_dict(weights)
     else:
         config["best_epoch"] = len(history)
-        weights = {k: v.detach().cpu() for k, v in model.state_dict().items()}
+        weights = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     save_checkpoint(out_dir, weights, config)
     write_json_atomic(out_dir / HISTORY, history)
     return DetectorTrainResult(model.eval(), {**config, "format": FORMAT, "format_version": FORMAT_VERSION}, history)

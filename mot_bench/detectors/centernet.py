@@ -42,6 +42,8 @@ class CenterNetDetector(Detector):
         path = committed_path(model, self.fold) if model in COMMITTED else Path(model)
         self.path = path
         net, self.config = load_detector(path)
+        #: the weights file scored (the leaderboard records its SHA-256)
+        self.checkpoint_file = path / "model.pt" if path.is_dir() else path
         self.predictor = Predictor(net, min_score=min_score, nms_iou=nms_iou)
 
     def reset(self, sequence: Sequence, seed: int = 0) -> None:
