@@ -121,6 +121,13 @@ def _check_reachable(address: str) -> None:
 
 def _run_ray(dataset_spec: str, skip_bad: bool, cells: list[Cell], spec: RunSpec, workers: int,
              address: str | None) -> Iterator[CellResult]:
+    return ray_map(run_cell_by_spec, [(dataset_spec, skip_bad, cell, spec) for cell in cells], workers, address)
+
+
+def ray_map(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1, address: str | None = None,
+            cpus_per_job: int = 1) -> Iterator[T]:
+    """``fn(*job)`` for every job as Ray tasks (on the cluster at ``address``, else a local Ray of ``workers``
+    CPUs); results in job order. Ray not installed or not reachable: a one-line ConfigError."""
     try:
         import ray
     except ImportError:
@@ -133,17 +140,27 @@ def _run_ray(dataset_spec: str, skip_bad: bool, cells: list[Cell], spec: RunSpec
         if address:
             options["address"] = address
         else:
-            options["num_cpus"] = max(int(workers), 1)
+            options["num_cpus"] = max(int(workers), 1) * max(int(cpus_per_job), 1)
         try:
             ray.init(**options)
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise ConfigError(f"--executor ray: cannot start or reach Ray ({address or 'local'}): {exc}") from exc
         started_here = True
     try:
-        remote = ray.remote(num_cpus=1)(run_cell_by_spec)
-        refs = [remote.remote(dataset_spec, skip_bad, cell, spec) for cell in cells]
+        remote = ray.remote(num_cpus=max(int(cpus_per_job), 1))(fn)
+        refs = [remote.remote(*job) for job in jobs]
         for ref in refs:
             yield ray.get(ref)
     finally:
         if started_here:
             ray.shutdown()
+
+
+def map_on(executor: str, fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1, address: str | None = None,
+           cpus_per_job: int = 1) -> Iterator[T]:
+    """:func:`map_jobs` (``executor="local"``) or :func:`ray_map` (``"ray"``)."""
+    if executor not in EXECUTORS:
+        raise ConfigError(f"--executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
+    if executor == "ray":
+        return ray_map(fn, jobs, workers, address, cpus_per_job)
+    return map_jobs(fn, jobs, workers)

@@ -33,3 +33,15 @@ def cache(tmp_path_factory):
     mp.setenv("MOT_BENCH_CACHE", str(path))
     yield path
     mp.undo()
+
+
+@pytest.fixture
+def detector_fold0_only(tmp_path, monkeypatch):
+    """The committed detectors as if only fold 0 had been trained (for the missing-checkpoint errors)."""
+    from mot_bench.detection import checkpoint
+
+    root = tmp_path / "detector-models"
+    (root / "centernet").mkdir(parents=True)
+    (root / "centernet" / "fold0").symlink_to(checkpoint.MODELS_DIR / "centernet" / "fold0")
+    monkeypatch.setattr(checkpoint, "MODELS_DIR", root)
+    return root

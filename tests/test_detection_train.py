@@ -149,7 +149,7 @@ def test_tracking_on_the_detector_equals_tracking_on_its_replayed_files(trained,
     (TRAIN_ARGS + ["--fold", "10"], "out of range"),
     (TRAIN_ARGS + ["--vos"], "--vos"),
 ])
-def test_bad_input_is_one_line_and_exit_2(cache, argv, message, capsys):
+def test_bad_input_is_one_line_and_exit_2(cache, argv, message, capsys, detector_fold0_only):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
@@ -164,7 +164,7 @@ def test_oracle_detection_scores_are_seeded(cache, capsys):
     assert 0.5 < outs[0]["AP"] <= 1.0 and np.isfinite(outs[0]["Recall"])
 
 
-def test_run_with_a_fold_lacking_its_detector_writes_nothing(cache, tmp_path, capsys):
+def test_run_with_a_fold_lacking_its_detector_writes_nothing(cache, tmp_path, capsys, detector_fold0_only):
     """The missing checkpoint is found before the output folder is made (no config.json without results)."""
     out = tmp_path / "o"
     assert main(["run", "--tracker", "iou", "--detector", "centernet", "--fold", "3", "--dataset", "synthetic:tiny",
@@ -172,3 +172,87 @@ def test_run_with_a_fold_lacking_its_detector_writes_nothing(cache, tmp_path, ca
     err = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("mot-bench: note: ")]
     assert len(err) == 1 and "no committed centernet detector for fold 3" in err[0]
     assert not out.exists()
+
+
+def test_weight_average_follows_the_weights_with_a_ramped_decay_and_round_trips():
+    from mot_bench.detection.ema import WeightAverage
+
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Conv2d(1, 2, 1), torch.nn.BatchNorm2d(2))
+    ema = WeightAverage(net, decay=0.9, ramp_steps=1.0)
+    start = net[0].weight.detach().clone()
+    with torch.no_grad():
+        net[0].weight.add_(1.0)
+    net[1].num_batches_tracked += 5
+    ema.update(net)
+    d = 0.9 * (1 - np.exp(-1.0))  # the first step's decay: ramped, so the average moves most of the way
+    torch.testing.assert_close(ema.model[0].weight, start * d + (start + 1.0) * (1 - d))
+    assert int(ema.model[1].num_batches_tracked) == 5  # integer buffers are copied, not averaged
+    assert not any(p.requires_grad for p in ema.model.parameters())
+    other = WeightAverage(net)
+    other.load_state_dict(ema.state_dict())
+    assert other.updates == 1 and _same(other.model.state_dict(), ema.model.state_dict())
+
+
+def test_raw_weights_without_ema_differ_and_the_choice_must_match_on_resume(tmp_path, tiny):
+    ds, learning, validation = tiny
+    averaged = train_detector(DetectorSettings(**{**TINY, "epochs": 1}), ds, learning, None, tmp_path / "a",
+                              progress=False, log=_quiet)
+    raw = train_detector(DetectorSettings(**{**TINY, "epochs": 1, "ema": False}), ds, learning, None, tmp_path / "b",
+                         progress=False, log=_quiet)
+    assert not _same(averaged.model.state_dict(), raw.model.state_dict())
+    with pytest.raises(CheckpointError, match="ema was"):
+        train_detector(DetectorSettings(**{**TINY, "epochs": 2, "ema": False}), ds, learning, None, tmp_path / "a",
+                       resume=True, progress=False, log=_quiet)
+
+
+def test_several_folds_train_in_a_pool_like_one_at_a_time(cache, tmp_path, capfd):
+    """--fold 0,1 --workers 2 writes DIR/fold0 and DIR/fold1, each the weights a single-fold run gets."""
+    assert main(TRAIN_ARGS + ["--epochs", "1", "--fold", "0,1", "--workers", "2", "--out", str(tmp_path / "many")]) == 0
+    out = capfd.readouterr()  # the workers print to the process's own stdout
+    assert "fold 0: wrote" in out.out and "fold 1: wrote" in out.out
+    assert main(TRAIN_ARGS + ["--epochs", "1", "--fold", "1", "--out", str(tmp_path / "one")]) == 0
+    many, config = load_detector(tmp_path / "many" / "fold1")
+    one, _ = load_detector(tmp_path / "one")
+    assert _same(many.state_dict(), one.state_dict())
+    assert " --fold 1 " in config["command"]  # each fold records the command that makes it alone
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--fold", "all"], "trains one fold"),
+    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--workers", "2"], "--model detector only"),
+    (TRAIN_ARGS + ["--fold", "0,0"], "names fold 0 twice"),
+    (TRAIN_ARGS + ["--fold", "all", "--workers", "0"], "--workers 0"),
+])
+def test_bad_fold_selections_are_one_line_errors(cache, argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_detection_board_rows_update_check_and_catch_a_retrained_checkpoint(trained, tmp_path, capsys):
+    board = tmp_path / "board"
+    board.mkdir()
+    methods = {"benchmark": "synthetic:tiny", "tasks": {"detection": [
+        {"method": "learned", "detector": "centernet", "detector_params": [f"model={trained}"], "folds": "0,1",
+         "check_folds": [1], "tolerance": 0.001},  # pool workers run 1 torch thread: float differences
+        {"method": "oracle", "detector": "oracle", "folds": "0", "check_folds": [0], "tolerance": 0.0}]}}
+    (board / "methods.json").write_text(json.dumps(methods))
+    assert main(["leaderboard", "--update", "--leaderboard", str(board), "--workers", "2"]) == 0
+    data = json.loads((board / "synthetic-tiny" / "pdestre-v1" / "detection.json").read_text())
+    rows = {r["method"]: r for r in data["rows"]}
+    assert set(rows["learned"]["folds"]) == {"0", "1"} and "AP" in rows["learned"]["std"]
+    assert "fps" not in rows["learned"]["folds"]["0"] and rows["learned"]["folds"]["0"]["checkpoint_sha256"]
+    assert rows["oracle"]["metrics"]["AP"] > 0.5 and "checkpoint_sha256" not in rows["oracle"]["folds"]["0"]
+    md = (board / "synthetic-tiny" / "pdestre-v1" / "detection.md").read_text()
+    assert "| oracle | 1 |" in md and "AP_small" in md
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
+    capsys.readouterr()
+    assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert {(r["task"], r["method"]) for r in listed} == {("detection", "learned"), ("detection", "oracle")}
+    assert main(TRAIN_ARGS + ["--seed", "5", "--epochs", "1", "--out", str(trained)]) == 0  # same path, new weights
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board), "--method", "detection/learned"]) == 1
+    assert "detection/learned fold 1 checkpoint_sha256" in capsys.readouterr().out

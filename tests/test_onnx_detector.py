@@ -131,7 +131,7 @@ def test_exported_detector_gives_the_pytorch_boxes(tmp_path):
     assert np.abs(a - b).max() <= 0.01
 
 
-def test_export_cli_writes_a_checked_file_and_refuses_other_detectors(tmp_path, capsys):
+def test_export_cli_writes_a_checked_file_and_refuses_other_detectors(tmp_path, capsys, detector_fold0_only):
     torch.manual_seed(0)
     folder = tmp_path / "ckpt"
     save_checkpoint(folder, CenterNetSmall().state_dict(), {"width": "small"})

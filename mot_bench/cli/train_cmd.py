@@ -40,7 +40,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="loss/head (default vmf); simclr: self-supervised, no labels (mot_bench.cli.train_simclr); "
                         "detector: the centre-heatmap pedestrian detector on a tracking fold (mot_bench.cli.train_detector)")
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
-    p.add_argument("--fold", type=int, default=0, metavar="K", help="fold of --protocol (default 0)")
+    p.add_argument("--fold", default="0", metavar="K",
+                   help="fold of --protocol (default 0); --model detector also takes K,K,... or 'all' (with "
+                        "--workers / --executor: folds in parallel)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="--model detector with several folds: folds trained at once (default 1); with --executor ray "
+                        "the CPUs of a local Ray")
+    p.add_argument("--executor", default="local", choices=["local", "ray"],
+                   help="--model detector with several folds: local process pool (default) or Ray (a cluster, as run)")
+    p.add_argument("--address", default=None, help="Ray cluster address for --executor ray (default: a local Ray)")
     p.add_argument("--protocol", choices=("reid", "tracking", "ood"), default=None,
                    help="(--model detector: tracking only, its default) reid: learn on the re-ID fold's learning "
                         "tracklets, validate on its gallery/query "
@@ -143,6 +151,13 @@ def main(args: argparse.Namespace) -> int:
         from mot_bench.cli import train_detector
 
         return train_detector.main(args)
+    if args.workers != 1 or args.executor != "local" or args.address is not None:
+        raise ConfigError(f"--workers / --executor / --address train several folds at once: --model detector only, "
+                          f"got --model {args.model}")
+    try:
+        args.fold = int(args.fold)
+    except ValueError:
+        raise ConfigError(f"--fold {args.fold!r}: --model {args.model} trains one fold, give its number") from None
     args.protocol = args.protocol or "reid"
     args.batch_size = 64 if args.batch_size is None else args.batch_size
     vos_fields = _vos_settings(args)  # first: --vos with another --model is an error, not silently ignored

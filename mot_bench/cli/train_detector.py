@@ -74,26 +74,76 @@ def canonical_command(args: argparse.Namespace, s: Any, out: Path) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from mot_bench.cli.train_common import check_tracking_fold, dataset_meta, report_trained
     from mot_bench.data.specs import load_dataset
-    from mot_bench.data.splits import tracking_split
-    from mot_bench.detection.train import train_detector
+    from mot_bench.data.splits import fold_count
+    from mot_bench.protocol import fold_list
 
     if args.protocol not in (None, "tracking"):
         raise ConfigError(f"--model detector trains on a tracking fold; --protocol {args.protocol} does not apply")
     if getattr(args, "vos", False):
         raise ConfigError("--vos needs --model vmf (VOS is built on the vMF head), got --model detector")
-    s = settings_from_args(args)
-    out = Path(args.out) if args.out else Path("runs") / "train" / f"detector-fold{args.fold}"
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be >= 1")
+    settings_from_args(args)  # bad settings fail before the dataset loads
     dataset = load_dataset(args.dataset)
-    check_tracking_fold(args.fold, dataset)  # the one check every trainer uses (official split files count)
-    split = tracking_split(dataset, args.fold)
+    folds = fold_list(str(args.fold), fold_count("tracking", dataset=dataset))  # K, K,K,... or all
+    if len(folds) == 1:
+        return train_fold(vars(args), folds[0], dataset)
+    if args.workers == 1 and args.executor == "local":
+        codes = [train_fold(vars(args), k, dataset) for k in folds]
+    else:
+        from mot_bench.executors import map_on, share_dataset
+
+        share_dataset(dataset, args.dataset)  # forked workers inherit it
+        options = {**vars(args), "no_progress": True}  # one bar per worker would interleave
+        options.pop("func", None)
+        jobs = [(options, k) for k in folds]
+        codes = list(map_on(args.executor, train_fold_worker, jobs, args.workers, args.address,
+                            cpus_per_job=int(args.threads)))
+    return max(codes)
+
+
+def _fold_out(args: dict[str, Any], fold: int, several: bool) -> Path:
+    """``--out DIR``: DIR for one fold, ``DIR/fold<K>`` for several; default ``runs/train/detector-fold<K>``."""
+    if not args.get("out"):
+        return Path("runs") / "train" / f"detector-fold{fold}"
+    return Path(args["out"]) / f"fold{fold}" if several else Path(args["out"])
+
+
+def train_fold_worker(options: dict[str, Any], fold: int) -> int:
+    """One fold in a worker process (local pool or Ray): the dataset from the worker's cache."""
+    from mot_bench.executors import worker_dataset
+
+    return train_fold(options, fold, worker_dataset(options["dataset"]))
+
+
+def train_fold(options: dict[str, Any], fold: int, dataset: Any) -> int:
+    """Train tracking fold ``fold``; lines of several folds start with ``fold K:``."""
+    from mot_bench.cli.train_common import check_tracking_fold, dataset_meta, report_trained
+    from mot_bench.data.splits import tracking_split
+    from mot_bench.detection.train import train_detector
+
+    args = argparse.Namespace(**{**options, "fold": fold})
+    several = not str(options["fold"]).strip().isdigit()
+    prefix = f"fold {fold}: " if several else ""
+    s = settings_from_args(args)
+    out = _fold_out(options, fold, several)
+    check_tracking_fold(fold, dataset)  # the one check every trainer uses (official split files count)
+    split = tracking_split(dataset, fold)
     validation = [] if args.no_validation else list(split.validation)
-    print(f"tracking fold {args.fold} of {dataset.spec}: {len(split.learning)} learning videos, "
+    print(f"{prefix}tracking fold {fold} of {dataset.spec}: {len(split.learning)} learning videos, "
           f"{len(validation)} validation videos", file=sys.stderr)
     meta = dataset_meta(dataset)
-    extra = {"model": "detector", "dataset": dataset.spec, "fold": int(args.fold), "protocol_task": "tracking",
+    extra = {"model": "detector", "dataset": dataset.spec, "fold": int(fold), "protocol_task": "tracking",
              "split_protocol": split.protocol, "command": canonical_command(args, s, out), "dataset_meta": meta}
+
+    def log(line: str) -> None:
+        from tqdm import tqdm
+
+        tqdm.write(prefix + line, file=sys.stderr)
+
     result = train_detector(s, dataset, list(split.learning), validation, out, resume=args.resume,
-                            extra_config=extra, progress=not args.no_progress)
+                            extra_config=extra, progress=not args.no_progress, log=log)
+    if prefix:
+        print(prefix, end="")
     return report_trained(result.config, out)
