@@ -42,6 +42,7 @@ PACKAGED_BOARD = Path(__file__).resolve().parent.parent / "leaderboards"
 # tracking columns and count keys: derived from the metric families (mot_bench.metrics.families)
 TASK_KEYS = {
     "tracking": display_keys("leaderboard"),
+    "tracking-learned": display_keys("leaderboard"),  # the same trackers on a learned detector's boxes
     "detection": ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible"),
     "reid": ("mAP", "Rank-1", "Rank-20", "MeanDirection"),
     "ood": ("AUC-PR", "AUROC", "AUPR-OUT", "FPR95"),
@@ -61,19 +62,34 @@ class TaskResult:
 # --- task runners -------------------------------------------------------------------------------------
 
 def _run_tracking(decl: dict[str, Any], benchmark: str, folds: Any, workers: int) -> TaskResult:
+    """A tracking row: ``mot-bench run`` of the declared tracker. With ``"detections": {"detector": NAME,
+    "params": [...]}`` the tracker replays that detector's boxes, detected once per fold and cached as det files
+    (:mod:`mot_bench.detection.cache`), and the row's config names that detector."""
     from mot_bench.protocol_run import RunRequest, execute_run
 
+    detector, detector_params = decl.get("detector"), list(decl.get("detector_params", []))
+    replay = decl.get("detections")
+    seed = int(decl.get("seed", 0))
+    if replay is not None:
+        from mot_bench.detection.cache import cached_detections
+        from mot_bench.executors import worker_dataset
+        from mot_bench.protocol import parse_folds
+
+        fold_numbers = [f for f in parse_folds(str(folds), worker_dataset(benchmark)) if f is not None]
+        root = cached_detections(benchmark, str(replay["detector"]), list(replay.get("params", [])), fold_numbers,
+                                 seed, workers)
+        detector, detector_params = "file", [f"path={root}"]
     with tempfile.TemporaryDirectory(prefix="mot-bench-board-") as tmp:
         outcome = execute_run(
             RunRequest(
                 tracker=decl["tracker"],
                 tracker_params=list(decl.get("params", [])),
-                detector=decl.get("detector"),
-                detector_params=list(decl.get("detector_params", [])),
+                detector=detector,
+                detector_params=detector_params,
                 dataset=benchmark,
                 split="test",
                 fold=folds,
-                seed=int(decl.get("seed", 0)),
+                seed=seed,
                 workers=workers,
                 output=tmp,
             ),
@@ -84,10 +100,15 @@ def _run_tracking(decl: dict[str, Any], benchmark: str, folds: Any, workers: int
         raise ConfigError(f"method {decl['method']!r}: {len(failed)} sequence(s) failed, e.g. "
                           f"{failed[0].cell.key}: {failed[0].error}")
     per_fold = {fold: {k: v for k, v in m.items() if k != "counts"} for fold, m in outcome.metrics["folds"].items()}
-    return TaskResult(per_fold, outcome.config)
+    config = dict(outcome.config)
+    if replay is not None:  # the cache's path is this machine's; the row names what made the boxes
+        config.update(detector=str(replay["detector"]), detector_params=list(replay.get("params", [])),
+                      detections="replayed from det files cached by mot_bench.detection.cache")
+    return TaskResult(per_fold, config)
 
 
-TASK_RUNNERS: dict[str, Callable[[dict[str, Any], str, Any, int], TaskResult]] = {"tracking": _run_tracking}
+TASK_RUNNERS: dict[str, Callable[[dict[str, Any], str, Any, int], TaskResult]] = {
+    "tracking": _run_tracking, "tracking-learned": _run_tracking}
 
 
 def register_task(task: str, runner: Callable[[dict[str, Any], str, Any, int], TaskResult]) -> None:

@@ -176,3 +176,35 @@ def test_update_into_an_installed_copy_is_refused(tmp_path, monkeypatch, capsys)
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(installed) in err and "--leaderboard DIR" in err
     assert {p: p.read_bytes() for p in installed.rglob("*") if p.is_file()} == before
+
+
+def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_path, cache, capsys):
+    """tracking-learned rows replay det files made once per fold; their numbers are the live detector's."""
+    from mot_bench.data.specs import load_dataset
+    from mot_bench.detection.cache import COMPLETE, source_dir
+
+    board = tmp_path / "board"
+    board.mkdir()
+    methods = {"benchmark": "synthetic:tiny", "tasks": {
+        "tracking": [{"method": "IOU", "tracker": "iou", "detector": "oracle", "folds": "0,1", "check_folds": [1]}],
+        "tracking-learned": [
+            {"method": "IOU", "tracker": "iou", "detections": {"detector": "oracle"}, "folds": "0,1",
+             "check_folds": [1]},
+            {"method": "SORT", "tracker": "sort", "detections": {"detector": "oracle"}, "folds": "0,1",
+             "check_folds": [0]}]}}
+    (board / "methods.json").write_text(json.dumps(methods))
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) == 0
+    folder = board / "synthetic-tiny" / "pdestre-v1"
+    live = json.loads((folder / "tracking.json").read_text())["rows"][0]
+    replayed = {r["method"]: r for r in json.loads((folder / "tracking-learned.json").read_text())["rows"]}
+    assert replayed["IOU"]["folds"] == live["folds"] and replayed["IOU"]["folds"]["0"]["MOTA"] > 0
+    assert replayed["IOU"]["config"]["detector"] == "oracle" and "detections" in replayed["IOU"]["config"]
+    root = source_dir(load_dataset("synthetic:tiny"), "oracle", [], 0)
+    assert (root / "fold0" / COMPLETE).is_file() and (root / "fold1" / COMPLETE).is_file()
+    assert "tracking-learned" in (folder / "tracking-learned.md").read_text()
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
+    capsys.readouterr()
+    assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
+    tasks = {(r["task"], r["method"], r["config"]["detector"]) for r in json.loads(capsys.readouterr().out)}
+    assert ("tracking-learned", "SORT", "oracle") in tasks and ("tracking", "IOU", "oracle") in tasks

@@ -461,6 +461,26 @@ def test_overwrite_removes_the_old_runs_cells_and_result_files(tmp_path, capsys)
     assert json.loads((out / "config.json").read_text())["run"]["tracker"] == "sort"
 
 
+def test_overwrite_replays_edited_inputs_of_the_same_configuration(tmp_path, capsys):
+    """The configuration names the det files, not their content: --overwrite plays them again, a plain re-run
+    resumes (and says so)."""
+    from mot_bench.data.mot import read_mot_detections, write_mot_detections
+    from mot_bench.data.sequence import Detections
+
+    dets = tmp_path / "dets"
+    assert main(["detect", "--detector", "oracle", "--dataset", TINY, "--output", str(dets), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "o"
+    args = ("--tracker", "iou", "--dataset", TINY, "--detector", "file", "--detector-param", f"path={dets}",
+            "--output", str(out))
+    first = run_json(capsys, *args)
+    for f in (dets / "fold0").glob("*.txt"):  # keep every other detection only
+        d = read_mot_detections(f)
+        write_mot_detections(f, Detections(d.frames[::2], d.boxes[::2], d.scores[::2]))
+    assert run_json(capsys, *args) == first  # resumed: the finished cells are reused
+    assert run_json(capsys, *args, "--overwrite")["FN"] > first["FN"]
+
+
 def test_an_unreadable_config_in_the_output_is_refused(tmp_path, capsys):
     out = tmp_path / "o"
     out.mkdir()

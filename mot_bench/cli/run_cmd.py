@@ -47,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="Ray cluster address (e.g. ray://head:10001 or auto); default: start a local Ray")
     p.add_argument("--output", "-o", default=None, metavar="DIR", help="output folder (default: runs/<tracker>)")
     p.add_argument("--overwrite", action="store_true",
-                   help="replace a run of another configuration in DIR (its cells and result files are removed)")
+                   help="replace the run in DIR, of this or another configuration (its cells and result files are "
+                        "removed first; without it a run of the same configuration resumes)")
     p.add_argument("--allow-partial", action="store_true",
                    help="exit 0 when some (not all) sequences failed; the means are then over the others")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")

@@ -1,7 +1,8 @@
 """``mot-bench detect``'s engine: run any detection source over a protocol split and score it.
 
 Per fold: the detector is built once (a fold-aware detector such as ``centernet`` gets the fold, as in
-``mot-bench run``), reset per sequence with the run's seed, asked for every frame; its boxes are scored over
+``mot-bench run``), reset per sequence with the seed ``mot-bench run --seed`` gives it
+(:func:`mot_bench.detectors.base.episode_seed`), asked for every frame; its boxes are scored over
 all the fold's sequences together (:func:`mot_bench.detection.evaluate.detection_scores`) and the fold's scores
 are averaged (mean and sample std over folds). ``fps`` counts the ``detect()`` calls only (decoding or
 rendering the frames is not the detector's time). Detections are written as MOTChallenge ``det.txt`` files,
@@ -19,6 +20,7 @@ import numpy as np
 from mot_bench import plugins
 from mot_bench.data.sequence import Dataset, Detections
 from mot_bench.detection.evaluate import concat_sequences, detection_scores
+from mot_bench.detectors.base import episode_seed
 from mot_bench.errors import ConfigError
 from mot_bench.protocol import check_file_name, select_sequences
 
@@ -56,7 +58,7 @@ def run_detector(dataset: Dataset, det: Any, name: str, fold: int | None, split:
         seq = dataset[seq_name]
         if pixels and not seq.has_frames:
             raise ConfigError(f"detector {name!r} needs frames and sequence {seq_name!r} has none")
-        det.reset(seq, seed)
+        det.reset(seq, episode_seed(seed))  # as mot-bench run seeds it, so the files replay to run's numbers
         rows, boxes, scores = [], [], []
         for k in range(1, seq.info.length + 1):
             image = seq.frame(k) if pixels else None

@@ -16,7 +16,9 @@ Output folder layout (every file written atomically, so an interrupted run never
 
 A cell whose JSON exists with status "ok" under the same configuration is reused on a re-run (resume, said on
 stderr: "reused N finished cells"). A folder holding a run of another configuration is refused (one line naming
-what differs) unless ``overwrite`` is asked for; then its old cells and result files are removed first.
+what differs) unless ``overwrite`` is asked for; then its old cells and result files are removed first, whatever
+its configuration (the configuration names its inputs, not their content: a run on edited det files must not
+reuse cells played on the old ones).
 """
 from __future__ import annotations
 
@@ -162,7 +164,7 @@ def prepare_output(output: Path, config: dict[str, Any], overwrite: bool = False
             raise ConfigError(f"--output {output}: config.json is unreadable ({type(exc).__name__}); choose another "
                               "--output, or --overwrite to replace it") from None
         previous = None
-    if isinstance(previous, dict) and _canonical(previous) == _canonical(config):
+    if isinstance(previous, dict) and _canonical(previous) == _canonical(config) and not overwrite:
         return True
     if not overwrite:
         what = "; ".join(_differences(previous, _canonical(config), list(config))) if isinstance(previous, dict) else "unknown"
