@@ -21,9 +21,9 @@ _NO_MATCH = np.zeros((0, 2), dtype=np.int64)
 
 
 def linear_sum_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """scipy's ``linear_sum_assignment``, imported on first use: ``scipy.optimize`` takes ~0.3 s to import
-    (all of it loads with any part) and listing or building trackers needs none of it."""
-    from scipy.optimize import linear_sum_assignment as solve
+    """scipy's ``linear_sum_assignment``, loaded on first use by :mod:`mot_bench.lsap` (SciPy's own function,
+    without the ~0.3 s import of all of ``scipy.optimize``); listing or building trackers needs none of it."""
+    from mot_bench.lsap import linear_sum_assignment as solve
 
     return solve(cost)
 

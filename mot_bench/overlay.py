@@ -7,7 +7,6 @@ import zlib
 from pathlib import Path
 from typing import Mapping
 
-import cv2
 import numpy as np
 
 from mot_bench.data.sequence import Sequence, Tracks
@@ -32,6 +31,8 @@ def draw_frame(
     ``trails`` maps a track id to its recent (K, 2) image points (e.g. box centres or feet), oldest first,
     drawn as a line in the track's colour under the boxes, so a viewer sees where each track has been.
     """
+    import cv2  # on use: a report's --help imports this module and needs no OpenCV
+
     canvas = np.ascontiguousarray(image.copy())
     if gt_boxes is not None:
         for x, y, w, h in np.asarray(gt_boxes).reshape(-1, 4):
@@ -52,6 +53,8 @@ def draw_frame(
 
 def write_overlay_video(seq: Sequence, tracks: Tracks, path: str | Path, max_frames: int | None = None) -> Path:
     """Render ``tracks`` over the sequence's frames into an MP4 (mp4v), written atomically."""
+    import cv2
+
     if not seq.has_frames:
         raise MotBenchError(f"{seq.name}: no frames to draw an overlay video on")
     path = Path(path)

@@ -7,18 +7,23 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from mot_bench import cli
 
 HEAVY = ("gymnasium", "scipy", "pandas", "torch", "motmetrics", "cv2", "matplotlib")
+#: what a command that plays nothing and scores nothing must not load; and what scoring must not load
+NOT_FOR_SCORING = ("gymnasium", "torch", "cv2", "matplotlib", "scipy.optimize")
+MOTMETRICS_DATA = Path(__file__).resolve().parent / "data" / "motmetrics" / "TUD-Campus"
 
 
-def imported_modules(*args: str, code: str | None = None) -> set[str]:
-    """Top-level names of every module a fresh ``python -X importtime`` process imported."""
+def imported_modules(*args: str, code: str | None = None, full: bool = False) -> set[str]:
+    """Top-level names (``full``: dotted names) of every module a fresh ``python -X importtime`` process imported."""
     cmd = [sys.executable, "-X", "importtime"] + (["-c", code] if code is not None else ["-m", "mot_bench", *args])
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert proc.returncode in (0, 2), proc.stderr[-2000:]
@@ -27,14 +32,57 @@ def imported_modules(*args: str, code: str | None = None) -> set[str]:
         if line.startswith("import time:") and line.count("|") == 2:
             name = line.rsplit("|", 1)[1].strip()
             if name != "imported package":
-                names.add(name.split(".")[0])
+                names.add(name if full else name.split(".")[0])
     assert "mot_bench" in names  # the parse found the import lines at all
     return names
+
+
+def loaded(names: set[str], unwanted: tuple[str, ...]) -> set[str]:
+    """The ``unwanted`` packages (or their submodules) among dotted module ``names``."""
+    return {u for u in unwanted for n in names if n == u or n.startswith(u + ".")}
 
 
 @pytest.mark.parametrize("args", [["--version"], ["--help"], []], ids=["version", "help", "no-args"])
 def test_version_and_help_import_no_heavy_module(args: list[str]) -> None:
     assert not imported_modules(*args) & set(HEAVY)
+
+
+@pytest.mark.parametrize("command", cli.COMMANDS)
+def test_every_commands_help_imports_no_heavy_module(command: str) -> None:
+    """``mot-bench X --help`` builds X's parser only: its defaults must not pull in torch, OpenCV, Gymnasium,
+    pandas, py-motmetrics, SciPy (or matplotlib)."""
+    assert not imported_modules(command, "--help") & set(HEAVY)
+
+
+def test_eval_imports_only_what_scoring_needs() -> None:
+    """``mot-bench eval`` of a file: no environment (Gymnasium), no torch or OpenCV, and SciPy's assignment solver
+    without ``scipy.optimize`` (mot_bench.lsap); py-motmetrics (hence pandas) only because CLEAR counts with it."""
+    names = imported_modules("eval", "--gt", str(MOTMETRICS_DATA / "gt.txt"), "--results",
+                             str(MOTMETRICS_DATA / "test.txt"), full=True)
+    assert "motmetrics" in names  # it did score
+    assert not loaded(names, NOT_FOR_SCORING)
+
+
+def modules_at_exit(argv: list[str]) -> set[str]:
+    """``sys.modules`` at the exit of a fresh process that ran ``mot-bench ARGV`` (its return code must be 0)."""
+    code = ("import atexit, json, sys\n"
+            "atexit.register(lambda: print('MODULES ' + json.dumps(sorted(sys.modules))))\n"
+            "from mot_bench.cli import main\n"
+            f"sys.exit(main({argv!r}))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (line,) = [x for x in proc.stdout.splitlines() if x.startswith("MODULES ")]
+    return set(json.loads(line[len("MODULES "):]))
+
+
+@pytest.mark.parametrize("tracker", ["iou", "sort"])
+def test_an_iou_or_sort_run_imports_no_torch_and_no_scipy_optimize(tmp_path, tracker: str) -> None:
+    """A run of a tracker without a network loads no torch; its assignment solver (SORT) and the scoring's come
+    without scipy.optimize (mot_bench.lsap)."""
+    names = modules_at_exit(["run", "--tracker", tracker, "--dataset", "synthetic:tiny", "--quiet",
+                             "--output", str(tmp_path / tracker)])
+    assert f"baselines.{tracker}" in names and "motmetrics" in names  # it tracked and it scored
+    assert not loaded(names, ("torch", "scipy.optimize", "matplotlib"))
 
 
 def test_import_mot_bench_does_not_import_gymnasium() -> None:

@@ -66,3 +66,28 @@ def test_clear_counts_go_through_the_adapter_only() -> None:
     touching = sorted(p.name for p in source if re.search(r"\b_events\b|\b_indices\b|import motmetrics",
                                                           p.read_text(encoding="utf-8")))
     assert touching == ["motmetrics_adapter.py"]
+
+
+def test_the_scipy_solver_is_motmetrics_own_on_the_same_function() -> None:
+    """``scipy_solver`` gives what motmetrics' ``lsa_solve_scipy`` gives (NaN edges, ties, rectangles), and it is
+    used only while motmetrics' own default is ``"scipy"``."""
+    import motmetrics
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        costs = rng.choice([0.0, 0.2, 0.5, np.nan, 0.3], size=tuple(rng.integers(1, 7, size=2)))
+        got, want = adapter.scipy_solver(costs), motmetrics.lap.lsa_solve_scipy(costs)
+        assert [a.tolist() for a in got] == [a.tolist() for a in want]
+    assert motmetrics.lap.default_solver == "scipy"  # the case this environment runs (no lap / lapsolver)
+    with adapter.solver_context():
+        assert motmetrics.lap.default_solver is adapter.scipy_solver
+    assert motmetrics.lap.default_solver == "scipy"  # restored: user code in the same process is unaffected
+
+
+def test_another_default_solver_is_left_alone(monkeypatch) -> None:
+    import motmetrics
+
+    monkeypatch.setattr(adapter, "_SOLVER", None)
+    monkeypatch.setattr(motmetrics.lap, "default_solver", "lap")
+    with adapter.solver_context():
+        assert motmetrics.lap.default_solver == "lap"

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
-import cv2
 import numpy as np
 
 from mot_bench.data.sequence import Dataset, Sequence
@@ -48,6 +47,8 @@ def crop_patch(frame: np.ndarray, box: Iterable[float], size: tuple[int, int] = 
     cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x1, fw), min(y1, fh)
     if cx0 >= cx1 or cy0 >= cy1:
         raise DatasetFormatError(f"box x={x:g} y={y:g} w={w:g} h={h:g} lies outside the {fw}x{fh} frame")
+    import cv2  # here, not at the top: importing this module (train/ood --help read its constants) needs no OpenCV
+
     crop = frame[cy0:cy1, cx0:cx1]
     if (cx0, cy0, cx1, cy1) != (x0, y0, x1, y1):
         crop = cv2.copyMakeBorder(crop, cy0 - y0, y1 - cy1, cx0 - x0, x1 - cx1, cv2.BORDER_REPLICATE)
@@ -219,6 +220,8 @@ def extract_patches(
 # -- Market-1501 / CUHK03-NP folders -----------------------------------------------------------------------------
 def save_patch_folder(root: str | Path, patchset: PatchSet) -> list[Path]:
     """Write each patch as ``<pid:04d>_c<cam>_<n:06d>.png`` (n = index in the set) into ``root``."""
+    import cv2
+
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -244,6 +247,8 @@ def load_patch_folder(folder: str | Path, size: tuple[int, int] = PATCH_SIZE) ->
     files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
     if not files:
         raise DatasetFormatError(f"no images ({', '.join(IMAGE_SUFFIXES)}) in patch folder", folder)
+    import cv2
+
     patches, pids, cams, names = [], [], [], []
     for path in files:
         match = PATCH_NAME.match(path.name)

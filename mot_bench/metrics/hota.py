@@ -23,6 +23,7 @@ from typing import Any, ClassVar, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from mot_bench.lsap import linear_sum_assignment
 from mot_bench.metrics.family import Counts, MetricFamily, MetricKey
 
 ALPHAS = np.arange(0.05, 0.99, 0.05)  # TrackEval's array_labels: 19 thresholds
@@ -95,8 +96,6 @@ def _relabel(ids_per_frame: Sequence[np.ndarray]) -> tuple[list[np.ndarray], int
 
 def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> HotaCounts:
     """HOTA sums of one sequence from per-frame ``(gt_ids, tracker_ids, iou)`` after preprocessing."""
-    from scipy.optimize import linear_sum_assignment
-
     frames = list(frames)
     res = HotaCounts()
     gt_ids, n_gt = _relabel([f[0] for f in frames])

@@ -11,10 +11,16 @@ version rule and that the private layout is what this module reads.
 
 py-motmetrics 1.4 also calls ``np.asfarray`` (removed in NumPy 2) in ``motmetrics.distances``; this project never
 calls those helpers (:func:`mot_bench.metrics.clear.distance_matrix` builds the distances itself).
+
+Solver: when py-motmetrics' own default LAP solver is ``"scipy"`` (no lapsolver / lap installed), its
+``lsa_solve_scipy`` is run with SciPy's function as :mod:`mot_bench.lsap` loads it (the same function, without the
+~0.3 s import of ``scipy.optimize`` that ``lsa_solve_scipy`` does on its first call), set for each call through
+motmetrics' public ``lap.set_default_solver``; any other default solver is left as motmetrics chose it.
 """
 from __future__ import annotations
 
 import re
+from contextlib import AbstractContextManager, nullcontext
 from importlib import metadata
 from typing import Any, Sequence
 
@@ -68,6 +74,26 @@ def _motmetrics() -> Any:
 
 
 _HOST = None
+_SOLVER: Any = None
+
+
+def scipy_solver(costs: Any) -> tuple[Any, Any]:
+    """``motmetrics.lap.lsa_solve_scipy`` (expensive edges for NaN, solve, drop the expensive pairs) on SciPy's
+    ``linear_sum_assignment`` as :mod:`mot_bench.lsap` loads it."""
+    from mot_bench.lsap import linear_sum_assignment
+
+    lap = _motmetrics().lap
+    rids, cids = linear_sum_assignment(lap.add_expensive_edges(costs))
+    return lap._exclude_missing_edges(costs, rids, cids)
+
+
+def solver_context() -> AbstractContextManager[Any]:
+    """Within it, motmetrics solves with :func:`scipy_solver` when its own default is ``"scipy"``."""
+    global _SOLVER
+    if _SOLVER is None:
+        lap = _motmetrics().lap
+        _SOLVER = scipy_solver if lap.default_solver == "scipy" else False
+    return _motmetrics().lap.set_default_solver(_SOLVER) if _SOLVER else nullcontext()
 
 
 def _host() -> Any:
@@ -90,7 +116,8 @@ class EventLog:
         """Feed one frame; returns its events' ``(types, object ids, distances)`` (read, never written)."""
         events = self.acc._events
         start = len(events["Type"])
-        self.acc.update(gt_ids, track_ids, distances, frameid=int(frame))
+        with solver_context():
+            self.acc.update(gt_ids, track_ids, distances, frameid=int(frame))
         return events["Type"][start:], events["OId"][start:], events["D"][start:]
 
     def is_empty(self) -> bool:
@@ -99,7 +126,8 @@ class EventLog:
 
     def compute(self, metrics: Sequence[str]) -> dict[str, Any]:
         """motmetrics' own metric functions over everything fed (``MetricsHost.compute``)."""
-        return _host().compute(self.acc, metrics=list(metrics), return_dataframe=False)
+        with solver_context():
+            return _host().compute(self.acc, metrics=list(metrics), return_dataframe=False)
 
     def events(self) -> Any:
         """motmetrics' public event table (a DataFrame indexed by ``FrameId``, ``Event``)."""

@@ -16,10 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from mot_bench.data.sequence import GroundTruth, Tracks, group_rows_by_frame
 from mot_bench.geometry import ioa_matrix, iou_matrix
+from mot_bench.lsap import linear_sum_assignment
 
 DISTRACTOR_IOU = 0.5  # TrackEval: matching_scores < 0.5 - eps are zeroed before the assignment
 IGNORE_REGION_COVERAGE = 0.5  # VisDrone: dropped when half or more of the box lies in an ignored region

@@ -11,7 +11,6 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Sequence as Seq
 
-import cv2
 import numpy as np
 
 from mot_bench.data.sequence import Sequence, Tracks
@@ -47,6 +46,8 @@ class OverlayGif:
 
 def _base_frames(seq: Sequence, first: int, count: int, scale: float) -> list[np.ndarray]:
     """The sequence's frames downscaled once (a 4K video is decoded once, however many panels show it)."""
+    import cv2  # here, not at the top: report --help reads DEFAULT_FRAMES without loading OpenCV
+
     out = []
     for t in range(first, first + count):
         image = seq.frame(t)
@@ -62,6 +63,8 @@ def _panel_frames(panel: Panel, bases: list[np.ndarray], first: int, native_w: i
 
     A trail follows a track's feet point (bottom centre), which is where the person walked.
     """
+    import cv2
+
     seq, tracks = panel.seq, panel.tracks
     history: dict[int, deque[tuple[int, float, float]]] = {}
     out = []
@@ -103,6 +106,8 @@ def _overlay_colours(panels: Seq[Panel], first: int, count: int) -> list[tuple[i
 
 def _legend(width: int, height: int, lines: Seq[str]) -> np.ndarray:
     """A dark panel of text lines for the empty grid cell (an odd number of methods)."""
+    import cv2
+
     canvas = np.full((height, width, 3), 40, dtype=np.uint8)
     scale = min(0.5, max(0.3, width / 1000))
     step = max(14, round(40 * scale))
