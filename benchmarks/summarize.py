@@ -32,6 +32,12 @@ GAP_NOTES = {
                  "tracked/lost/removed list bookkeeping (kept: the output depends on it) are most of our time",
     "vmf_threads": "the default re-measures the free cores only at each sequence's first embedding and every 10 s",
     "cli": "start-up imports beyond numpy",
+    "eval": "scoring's CLEAR counts come from py-motmetrics, whose import alone (pandas, scipy.io, ~0.3 s) is more "
+            "than TrackEval's (scipy.optimize, which mot-bench no longer imports), and whose MOTAccumulator.update "
+            "is most of the scoring time; the rest of the eval path imports ~0.05 s beyond numpy",
+    "run_process": "the run scores its result (py-motmetrics' import, ~0.3 s, and its accumulator, ~0.25 s on "
+                   "PETS09-S2L1) and the bare loop scores nothing: scoring alone is several times the loop's whole "
+                   "process; the run's other imports (environment, Gymnasium, protocol) are ~0.1 s",
     "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time)",
     "metrics": "py-motmetrics' accumulator (required: real accumulators) is ~60% of scoring (MOTAccumulator.update, "
                "~0.2 ms per frame at the synthetic benchmark's density, and its final compute): even with the rest "
@@ -87,6 +93,9 @@ def targets(data: dict) -> list[str]:
     vmf_threads = [(cond, _extra(data, f"test_vmf_default_threads[{cond}]").get("default_over_best"))
                    for cond in ("loaded", "idle")]
     cli = _extra(data, "bench_cli.py::test_cli_startup").get("version_over_import_numpy")
+    whole_eval = _extra(data, "bench_cli.py::test_eval_whole_process")
+    evals = [(ref, whole_eval.get(f"{ref}_over_mot_bench_eval")) for ref in ("trackeval", "motmetrics")]
+    whole_run = _extra(data, "bench_cli.py::test_run_whole_process").get("run_over_bare_loop")
     vmf = [("20 people, 2 threads", _extra(data, "test_vmf_realtime[20-2]").get("fps"))]
     vmf_one = [("1 thread", _extra(data, "test_vmf_realtime[20-1]").get("fps"))]
     vmf5, vmf80 = (_extra(data, f"test_vmf_realtime[{n}-2]").get("fps") for n in (5, 80))
@@ -121,6 +130,10 @@ def targets(data: dict) -> list[str]:
                 "<= 1.2", lambda v: v <= 1.2, "vmf_threads"),
         _target("`mot-bench --version` / `python -c \"import numpy\"` (whole processes)", [("", cli)], "<= 1.5",
                 lambda v: v <= 1.5, "cli"),
+        _target("`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)",
+                evals, "> 1 (faster than each)", lambda v: v > 1, "eval"),
+        _target("`mot-bench run --tracker iou` on PETS09-S2L1 / the bare IOU loop script (whole processes)",
+                [("", whole_run)], "<= 2", lambda v: v <= 2, "run_process"),
         _target("vMF tracker frames per second, 2 cores, detection excluded", vmf, ">= 30 at 15-20 people",
                 lambda v: v >= 30, "vmf", reference=vmf_one),
         _target("metric computation / whole `mot-bench run` (synthetic fold 0)", share, "< 0.10",

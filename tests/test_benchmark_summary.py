@@ -29,6 +29,9 @@ def test_targets_read_the_ratios_and_say_why_when_missed():
         _bench("benchmarks/bench_trackers.py::test_sort_versus_reference[dense40]", speedup=4.0),
         _bench("benchmarks/bench_vmf_threads.py::test_vmf_default_threads[loaded]", default_over_best=1.1),
         _bench("benchmarks/bench_cli.py::test_cli_startup", version_over_import_numpy=0.4),
+        _bench("benchmarks/bench_cli.py::test_eval_whole_process", trackeval_over_mot_bench_eval=0.95,
+               motmetrics_over_mot_bench_eval=1.4),
+        _bench("benchmarks/bench_cli.py::test_run_whole_process", run_over_bare_loop=1.9),
         _bench("benchmarks/bench_run.py::test_workers_speedup", workers_speedup=1.8),
         _bench("benchmarks/bench_scaling.py::test_vmf_realtime[5-2]", fps=100.0),
         _bench("benchmarks/bench_scaling.py::test_vmf_realtime[80-2]", fps=100.0 / 256),
@@ -43,6 +46,10 @@ def test_targets_read_the_ratios_and_say_why_when_missed():
     assert rows["vMF default threads: time / best fixed count's, beside a CPU hog"].endswith("| met |")
     assert rows['`mot-bench --version` / `python -c "import numpy"` (whole processes)'].endswith("| met |")
     assert rows["`mot-bench run` with --workers 2 over --workers 1 (V-IOU, 6 videos)"].endswith("| met |")
+    whole_eval = rows["`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)"]
+    assert "trackeval 0.95, motmetrics 1.4 | not met: scoring's CLEAR counts come from py-motmetrics" in whole_eval
+    assert rows["`mot-bench run --tracker iou` on PETS09-S2L1 / the bare IOU loop script (whole processes)"].endswith(
+        "| 1.9 | met |")
     assert "not measured in this run" in rows["metric computation / whole `mot-bench run` (synthetic fold 0)"]
     people = rows["growth exponent in people per frame, 5 -> 80"]
     assert "vmf 2" in people and people.endswith("| met |")  # 256x the cost for 16x the people: exactly quadratic
