@@ -54,6 +54,13 @@ def test_every_commands_help_imports_no_heavy_module(command: str) -> None:
     assert not imported_modules(command, "--help") & set(HEAVY)
 
 
+@pytest.mark.parametrize("kind", [None, "envs"])
+def test_list_imports_no_heavy_module(kind: str | None) -> None:
+    """Listing describes every plug-in and environment from their classes and the id table: nothing of OpenCV,
+    torch, Gymnasium or SciPy is needed to do so (they load when a plug-in is built or an environment made)."""
+    assert not imported_modules("list", *([kind] if kind else [])) & set(HEAVY)
+
+
 def test_eval_imports_only_what_scoring_needs() -> None:
     """``mot-bench eval`` of a file: no environment (Gymnasium), no torch or OpenCV, and SciPy's assignment solver
     without ``scipy.optimize`` (mot_bench.lsap); py-motmetrics (hence pandas) only because CLEAR counts with it."""

@@ -1,7 +1,6 @@
 """OpenCV's HOG + linear SVM people detector (Dalal & Triggs): a real image-based detector with no weights to download."""
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from mot_bench.data.sequence import Sequence
@@ -51,6 +50,8 @@ class HOGDetector(Detector):
         self.hit_threshold = float(hit_threshold)
         self.group_threshold = int(group_threshold)
         self.score_offset = float(score_offset)
+        import cv2  # on use: listing the detectors (mot-bench list) needs no OpenCV
+
         self._hog = cv2.HOGDescriptor()
         self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
 
@@ -77,6 +78,8 @@ class HOGDetector(Detector):
     def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
         if frame is None:
             raise ValueError("the hog detector needs frames")
+        import cv2
+
         image = frame
         if self.upscale != 1.0:
             image = cv2.resize(frame, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR)

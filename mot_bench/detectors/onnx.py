@@ -16,7 +16,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from mot_bench.data.sequence import Sequence
@@ -71,6 +70,8 @@ def detect_layout(output_shapes: list[list[Any]]) -> str:
 
 def letterbox(frame: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, float, tuple[float, float]]:
     """``frame`` scaled to fit ``size`` (h, w) keeping its aspect ratio, centred on grey: (image, scale, (dx, dy))."""
+    import cv2  # on use: listing the detectors (mot-bench list) needs no OpenCV
+
     h, w = frame.shape[:2]
     th, tw = size
     scale = min(th / h, tw / w)
