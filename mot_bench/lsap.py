@@ -39,7 +39,10 @@ def _load_extension() -> Callable[..., tuple[np.ndarray, np.ndarray]] | None:
             had = _MODULE in sys.modules
             try:
                 loader = importlib.machinery.ExtensionFileLoader(_MODULE, str(path))
-                module = importlib.util.module_from_spec(importlib.util.spec_from_loader(_MODULE, loader))
+                module_spec = importlib.util.spec_from_loader(_MODULE, loader)
+                if module_spec is None:
+                    return None
+                module = importlib.util.module_from_spec(module_spec)
                 loader.exec_module(module)
             except ImportError:
                 return None

@@ -43,3 +43,15 @@ def test_same_assignment_as_scipy_optimize_ties_included(cost: np.ndarray, maxim
     rows, cols = lsap.linear_sum_assignment(cost, maximize)
     want_rows, want_cols = linear_sum_assignment(cost, maximize=maximize)
     assert rows.tolist() == want_rows.tolist() and cols.tolist() == want_cols.tolist()
+
+
+def test_loads_nothing_when_the_file_is_not_there(monkeypatch, tmp_path) -> None:
+    """A SciPy that keeps the solver elsewhere: nothing is loaded, and ``solver()`` then imports scipy.optimize."""
+    import importlib.machinery
+    import importlib.util
+
+    (tmp_path / "optimize").mkdir()
+    fake = importlib.machinery.ModuleSpec("scipy", None, is_package=True)
+    fake.submodule_search_locations = [str(tmp_path)]
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: fake)
+    assert lsap._load_extension() is None
