@@ -87,7 +87,6 @@ def test_the_scipy_solver_is_motmetrics_own_on_the_same_function() -> None:
 def test_another_default_solver_is_left_alone(monkeypatch) -> None:
     import motmetrics
 
-    monkeypatch.setattr(adapter, "_SOLVER", None)
     monkeypatch.setattr(motmetrics.lap, "default_solver", "lap")
     with adapter.solver_context():
         assert motmetrics.lap.default_solver == "lap"

@@ -74,7 +74,6 @@ def _motmetrics() -> Any:
 
 
 _HOST = None
-_SOLVER: Any = None
 
 
 def scipy_solver(costs: Any) -> tuple[Any, Any]:
@@ -88,12 +87,9 @@ def scipy_solver(costs: Any) -> tuple[Any, Any]:
 
 
 def solver_context() -> AbstractContextManager[Any]:
-    """Within it, motmetrics solves with :func:`scipy_solver` when its own default is ``"scipy"``."""
-    global _SOLVER
-    if _SOLVER is None:
-        lap = _motmetrics().lap
-        _SOLVER = scipy_solver if lap.default_solver == "scipy" else False
-    return _motmetrics().lap.set_default_solver(_SOLVER) if _SOLVER else nullcontext()
+    """Within it, motmetrics solves with :func:`scipy_solver` when its default is ``"scipy"`` at that moment."""
+    lap = _motmetrics().lap
+    return lap.set_default_solver(scipy_solver) if lap.default_solver == "scipy" else nullcontext()
 
 
 def _host() -> Any:
