@@ -13,11 +13,15 @@
 Which modules each command imports is tested deterministically in tests/test_lazy_imports.py; here only time.
 The commands of a comparison alternate within one loop and each side's minimum over the rounds is kept, so that
 load from other jobs on the machine (a shared machine is the normal case) hits both sides alike and the ratio
-compares the least-disturbed run of each. The ratios are in each benchmark's ``extra_info``.
+compares the least-disturbed run of each. Two times per process: its CPU time (user + system of the child, as
+the trackers' speed-ups in bench_trackers.py), which the ratios ``*_over_*`` use because it stays put when other
+jobs take the cores, and its wall time from spawn to exit (ratios ``*_over_*_wall``), which is what a user waits
+on an idle machine. Both are in each benchmark's ``extra_info``.
 """
 from __future__ import annotations
 
 import importlib.util
+import resource
 import shutil
 import subprocess
 import sys
@@ -35,28 +39,48 @@ MOT_BENCH = [CLI] if CLI else [sys.executable, "-m", "mot_bench"]
 
 
 def _seconds(cmd: list[str]) -> float:
+    return _cpu_and_wall(cmd)[1]
+
+
+def _cpu_and_wall(cmd: list[str]) -> tuple[float, float]:
+    """(CPU seconds, wall seconds) of one process run to its end (its own children included)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), wall
 
 
-def best_of(commands: dict[str, Callable[[int], list[str]]], runs: int = RUNS) -> dict[str, float]:
-    """Each command's least wall time over ``runs`` rounds, the commands alternating within every round
-    (``commands`` maps a name to a function of the round number giving the command line)."""
-    best = {k: float("inf") for k in commands}
+def best_of(commands: dict[str, Callable[[int], list[str]]], runs: int = RUNS) -> dict[str, tuple[float, float]]:
+    """Each command's least CPU time and least wall time over ``runs`` rounds, the commands alternating within
+    every round (``commands`` maps a name to a function of the round number giving the command line)."""
+    best = {k: (float("inf"), float("inf")) for k in commands}
     for k in range(runs):
         for key, cmd in commands.items():
-            best[key] = min(best[key], _seconds(cmd(k)))
+            cpu, wall = _cpu_and_wall(cmd(k))
+            best[key] = (min(best[key][0], cpu), min(best[key][1], wall))
     return best
 
 
+def ratios(best: dict[str, tuple[float, float]], pairs: dict[str, tuple[str, str]]) -> dict[str, float]:
+    """Every time (``NAME_cpu_s``, ``NAME_s``) and each named ratio ``a / b`` of CPU times and of wall times."""
+    out: dict[str, float] = {}
+    for key, (cpu, wall) in best.items():
+        out[f"{key}_cpu_s"], out[f"{key}_s"] = cpu, wall
+    for name, (a, b) in pairs.items():
+        if a in best and b in best:
+            out[name] = best[a][0] / best[b][0]
+            out[f"{name}_wall"] = best[a][1] / best[b][1]
+    return out
+
+
 def startup_times() -> dict[str, float]:
-    best = best_of({"numpy": lambda _: [sys.executable, "-c", "import numpy"],
+    best = best_of({"import_numpy": lambda _: [sys.executable, "-c", "import numpy"],
                     "version": lambda _: [*MOT_BENCH, "--version"],
                     "help": lambda _: [*MOT_BENCH, "--help"]})
-    return {"import_numpy_s": best["numpy"], "version_s": best["version"], "help_s": best["help"],
-            "version_over_import_numpy": best["version"] / best["numpy"],
-            "help_over_import_numpy": best["help"] / best["numpy"]}
+    return ratios(best, {"version_over_import_numpy": ("version", "import_numpy"),
+                         "help_over_import_numpy": ("help", "import_numpy")})
 
 
 def test_cli_startup(benchmark) -> None:
@@ -93,12 +117,8 @@ def eval_times(paths: dict[str, Path]) -> dict[str, float]:
     if importlib.util.find_spec("trackeval") is not None:
         commands["trackeval"] = lambda _: [*reference, "trackeval", str(paths["gt_root"]), str(paths["trackers"]),
                                            "cem", SEQ]
-    best = best_of(commands)
-    out = {f"{k}_s": v for k, v in best.items()}
-    for ref in ("motmetrics", "trackeval"):
-        if ref in best:
-            out[f"{ref}_over_mot_bench_eval"] = best[ref] / best["mot_bench"]
-    return out
+    return ratios(best_of(commands), {f"{ref}_over_mot_bench_eval": (ref, "mot_bench")
+                                      for ref in ("motmetrics", "trackeval")})
 
 
 def test_eval_whole_process(benchmark, mot15_root, tmp_path) -> None:
@@ -130,7 +150,7 @@ def run_times(mot15_root: Path, tmp: Path) -> dict[str, float]:
     ours, theirs = (_rows(path) for path in (tmp / "run-1" / f"{SEQ}.txt", tmp / "bare.txt"))
     assert ours == theirs, "the bare loop's tracks differ from mot-bench run's"
     best = best_of({"run": run, "bare_loop": lambda k: [*bare, str(tmp / f"bare{k}.txt")]})
-    return {"run_s": best["run"], "bare_loop_s": best["bare_loop"], "run_over_bare_loop": best["run"] / best["bare_loop"]}
+    return ratios(best, {"run_over_bare_loop": ("run", "bare_loop")})
 
 
 def test_run_whole_process(benchmark, mot15_root, tmp_path) -> None:
