@@ -180,8 +180,8 @@ def test_update_into_an_installed_copy_is_refused(tmp_path, monkeypatch, capsys)
 
 def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_path, cache, capsys):
     """tracking-learned rows replay det files made once per fold; their numbers are the live detector's."""
-    from mot_bench.data.specs import load_dataset
     from mot_bench.detection.cache import COMPLETE, source_dir
+    from mot_bench.executors import worker_dataset
 
     board = tmp_path / "board"
     board.mkdir()
@@ -199,7 +199,7 @@ def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_p
     replayed = {r["method"]: r for r in json.loads((folder / "tracking-learned.json").read_text())["rows"]}
     assert replayed["IOU"]["folds"] == live["folds"] and replayed["IOU"]["folds"]["0"]["MOTA"] > 0
     assert replayed["IOU"]["config"]["detector"] == "oracle" and "detections" in replayed["IOU"]["config"]
-    root = source_dir(load_dataset("synthetic:tiny"), "oracle", [], 0)
+    root = source_dir(worker_dataset("synthetic:tiny"), "oracle", [], 0)  # the dataset object the runner used
     assert (root / "fold0" / COMPLETE).is_file() and (root / "fold1" / COMPLETE).is_file()
     assert "tracking-learned" in (folder / "tracking-learned.md").read_text()
     capsys.readouterr()
