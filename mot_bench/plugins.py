@@ -26,6 +26,7 @@ from typing import Any, Callable, TypeVar
 from mot_bench.errors import ConfigError, MotBenchError, PluginError
 from mot_bench.tracker import REQUIRED_METHODS as TRACKER_METHODS
 from mot_bench.tracker import REQUIRED_SIGNATURE as TRACKER_SIGNATURE
+from mot_bench.tracker import missing_methods as missing_tracker_methods
 
 KINDS = ("trackers", "detectors", "ood_scorers")
 T = TypeVar("T")
@@ -226,12 +227,16 @@ def parse_params(cls: Any, pairs: list[str] | None, plugin_name: str = "", optio
 # Methods a plug-in of each kind must have, checked by build() before the run plays anything (the tracker's
 # are those of mot_bench.tracker.TrackerProtocol).
 REQUIRED: dict[str, tuple[str, ...]] = {"trackers": TRACKER_METHODS, "detectors": ("reset", "detect")}
-_SIGNATURES = {"trackers": TRACKER_SIGNATURE, "detectors": "reset(sequence, seed) and detect(frame_number, frame)"}
+_SIGNATURES = {"trackers": TRACKER_SIGNATURE + " (and attach_detector(detector) when it sets needs_detector)",
+               "detectors": "reset(sequence, seed) and detect(frame_number, frame)"}
 
 
 def check_interface(kind: str, name: str, obj: Any) -> None:
     """Refuse, in one line, a plug-in (class or instance) without the methods its kind requires."""
-    missing = [m for m in REQUIRED.get(kind, ()) if not callable(getattr(obj, m, None))]
+    if kind == "trackers":  # the tracker's own rule (attach_detector is required with needs_detector)
+        missing = missing_tracker_methods(obj)
+    else:
+        missing = [m for m in REQUIRED.get(kind, ()) if not callable(getattr(obj, m, None))]
     if missing:
         label = obj.__name__ if isinstance(obj, type) else type(obj).__name__
         raise PluginError(f"{kind[:-1]} {name!r}: {label} has no {' or '.join(m + '()' for m in missing)} "

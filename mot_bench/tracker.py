@@ -14,6 +14,13 @@ attach identities and in-distribution scores, a :class:`TrackUpdate`. Revisions 
 interface carries a tracker whose final output is only known later: the harness applies them to what it
 has stored, so the written result is exactly the reference algorithm's.
 
+Joint detector-trackers (Tracktor-style): a tracker that sets ``needs_detector = True`` is handed the cell's
+detector (the very instance that produces its detections) through ``attach_detector(detector)``, once per
+sequence before ``reset``. ``detector_methods`` names the optional detector capabilities it calls (e.g.
+``("regress",)``: re-localising given boxes in the current frame, :mod:`mot_bench.detectors.base`); a run whose
+detector lacks one is refused in one line before any frame is played (:func:`missing_detector_methods`).
+A tracker that declares neither sees exactly what it saw before.
+
 Open-world tracking: a tracker that re-identifies people declares its gallery with ``known_identities()``
 (the identities its model knows; None, the default, means it reports none) and puts in its TrackUpdate an
 ``identity`` per box (a gallery identity, or -1 for a person it judges unknown) and optionally an
@@ -29,6 +36,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from mot_bench.data.sequence import SequenceInfo
+from mot_bench.errors import ConfigError
 
 REVISION_COLUMNS = ("frame", "id", "x", "y", "w", "h", "keep")
 
@@ -83,10 +91,17 @@ class Tracker:
     """Base class for trackers (optional: any class with the same methods works).
 
     Subclasses set ``needs_frames = True`` when they read pixels, so the harness decodes frames only when
-    some tracker needs them.
+    some tracker needs them, and ``needs_detector = True`` (with the detector methods they call in
+    ``detector_methods``) when they use the cell's detector themselves.
     """
 
     needs_frames: ClassVar[bool] = False
+    needs_detector: ClassVar[bool] = False
+    detector_methods: ClassVar[tuple[str, ...]] = ()
+
+    def attach_detector(self, detector: Any) -> None:
+        """Keep the cell's detector (called before ``reset`` when ``needs_detector``): ``self.detector``."""
+        self.detector = detector
 
     def reset(self, info: SequenceInfo) -> None:
         """Start a new sequence; forget all tracks."""
@@ -114,20 +129,52 @@ class TrackerProtocol(Protocol):
 
 
 REQUIRED_METHODS = ("reset", "update")
-OPTIONAL_PARTS = ("needs_frames", "finish", "known_identities")  # TrackerAdapter supplies what a class lacks
+# TrackerAdapter supplies what a class lacks
+OPTIONAL_PARTS = ("needs_frames", "needs_detector", "detector_methods", "attach_detector", "finish", "known_identities")
 REQUIRED_SIGNATURE = "reset(info) and update(detections, frame)"
+DETECTOR_HOOK = "attach_detector"  # required only with needs_detector = True
 
 
 def missing_methods(tracker: Any) -> list[str]:
-    """The required tracker methods ``tracker`` (a class or an instance) lacks, in order (empty: it is a tracker)."""
-    return [name for name in REQUIRED_METHODS if not callable(getattr(tracker, name, None))]
+    """The required tracker methods ``tracker`` (a class or an instance) lacks, in order (empty: it is a tracker).
+
+    ``attach_detector`` is required only of a tracker that declares ``needs_detector``."""
+    required = REQUIRED_METHODS + ((DETECTOR_HOOK,) if bool(getattr(tracker, "needs_detector", False)) else ())
+    return [name for name in required if not callable(getattr(tracker, name, None))]
+
+
+def detector_methods_of(tracker: Any) -> tuple[str, ...]:
+    """The detector capabilities a tracker (class or instance) declares it calls; () unless it needs the detector."""
+    if not bool(getattr(tracker, "needs_detector", False)):
+        return ()
+    methods = getattr(tracker, "detector_methods", ())
+    if isinstance(methods, str):
+        methods = (methods,)
+    return tuple(str(m) for m in methods)
+
+
+def missing_detector_methods(tracker: Any, detector: Any) -> list[str]:
+    """The detector methods ``tracker`` calls that ``detector`` (a class or an instance) lacks (empty: it fits)."""
+    return [m for m in detector_methods_of(tracker) if not callable(getattr(detector, m, None))]
+
+
+#: What each optional detector capability does, for the one-line refusal (mot_bench.detectors.base documents them).
+DETECTOR_CAPABILITIES = {"regress": "regress(frame_number, frame, boxes): re-localising the previous frame's boxes"}
+
+
+def detector_mismatch(tracker: str, detector: str, missing: list[str], fitting: list[str] | None = None) -> str:
+    """The one line refusing a detector that lacks what a tracker calls (``fitting``: detectors that have it)."""
+    what = "; ".join(DETECTOR_CAPABILITIES.get(m, f"{m}()") for m in missing)
+    hint = f"; detectors that have it: {', '.join(fitting)}" if fitting else ""
+    return f"tracker {tracker!r} needs a detector with {what}; detector {detector!r} has no {', '.join(m + '()' for m in missing)}{hint}"
 
 
 class TrackerAdapter:
     """One tracker seen through the full interface: optional parts a plug-in lacks get :class:`Tracker`'s defaults.
 
     ``update`` always returns a :class:`TrackUpdate`; ``finish`` and ``known_identities`` return None when the
-    plug-in has no such method; ``needs_frames`` is False unless the plug-in says otherwise.
+    plug-in has no such method; ``needs_frames`` and ``needs_detector`` are False unless the plug-in says otherwise,
+    and ``attach_detector`` hands the detector over only to a plug-in that asked for it.
     """
 
     def __init__(self, tracker: TrackerProtocol) -> None:
@@ -137,8 +184,22 @@ class TrackerAdapter:
                             f"a tracker needs {REQUIRED_SIGNATURE}")
         self.tracker = tracker
         self.needs_frames = bool(getattr(tracker, "needs_frames", False))
+        self.needs_detector = bool(getattr(tracker, "needs_detector", False))
+        self.detector_methods = detector_methods_of(tracker)
         self._finish = getattr(tracker, "finish", None)
         self._known = getattr(tracker, "known_identities", None)
+
+    def attach_detector(self, detector: Any) -> None:
+        """Hand ``detector`` to a plug-in that declared ``needs_detector`` (call before ``reset``); a no-op for
+        any other. A detector without a method the plug-in declared in ``detector_methods`` is a one-line
+        ConfigError naming both."""
+        if not self.needs_detector:
+            return
+        missing = missing_detector_methods(self.tracker, detector)
+        if missing:
+            raise ConfigError(detector_mismatch(type(self.tracker).__name__, getattr(detector, "name", None)
+                                                or type(detector).__name__, missing))
+        getattr(self.tracker, DETECTOR_HOOK)(detector)  # present: checked when the adapter was made
 
     def reset(self, info: SequenceInfo) -> None:
         self.tracker.reset(info)

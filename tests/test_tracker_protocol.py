@@ -147,9 +147,11 @@ def test_duck_typed_plugin_installed_through_an_entry_point_runs(tmp_path):
 def test_list_says_which_optional_parts_a_tracker_has(capsys):
     assert main(["list", "trackers", f"{__name__}:Plain"]) == 0
     out = capsys.readouterr().out
-    assert "optional parts it has: none; defaults supplied for: needs_frames, finish, known_identities" in out
+    assert ("optional parts it has: none; defaults supplied for: needs_frames, needs_detector, detector_methods, "
+            "attach_detector, finish, known_identities") in out
     assert main(["list", "trackers", "iou"]) == 0
-    assert "optional parts it has: needs_frames, finish, known_identities" in capsys.readouterr().out
+    assert ("optional parts it has: needs_frames, needs_detector, detector_methods, attach_detector, finish, "
+            "known_identities") in capsys.readouterr().out
 
 
 class DetectorWithoutDetect:

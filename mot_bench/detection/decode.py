@@ -60,3 +60,53 @@ def dense_boxes(size: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
     cx = (xs + offset[:, 0].to(torch.float64)) * STRIDE
     cy = (ys + offset[:, 1].to(torch.float64)) * STRIDE
     return torch.stack([cx - wh[:, 0] / 2, cy - wh[:, 1] / 2, wh[:, 0], wh[:, 1]], dim=1)
+
+
+def relocalise(heat_logits: torch.Tensor, size: torch.Tensor, offset: torch.Tensor, boxes: np.ndarray,
+               window: float, image_size: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Tracktor's box regression for a centre-heatmap detector, on one image's dense outputs.
+
+    For each previous box ``x y w h`` (input pixels): the heatmap's highest cell within +- ``window`` x (w, h) (the
+    centernet detector's ``regress_window``, 0.3; at least one cell each way) of the centre of the box's part inside
+    the image (``image_size`` = (width, height), default the map's extent), and the box decoded at that cell exactly
+    as :func:`peaks` decodes a detection (size and offset heads); its score is the heatmap value there (sigmoid).
+    The visible part's centre, because that is where the network puts the peak of a person cut by the frame (the
+    full box's centre may lie outside the image). Why that window: a walking person's centre moves well under 0.3
+    of their width per frame at video rates (after camera-motion compensation), while a neighbour in a group stands
+    about one width away, whose peak it therefore does not reach. A box wholly outside the image keeps its place
+    with score 0. Returns ``(M, 4)`` boxes and ``(M,)`` scores in the order given.
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    out_boxes, out_scores = boxes.copy(), np.zeros(len(boxes), dtype=np.float64)
+    if not len(boxes):
+        return out_boxes, out_scores
+    heat = heat_logits[0, 0] if heat_logits.ndim == 4 else heat_logits[0]
+    size = size[0] if size.ndim == 4 else size
+    offset = offset[0] if offset.ndim == 4 else offset
+    h, w = heat.shape
+    img_w, img_h = image_size if image_size is not None else (w * STRIDE, h * STRIDE)
+    vx0, vy0 = np.maximum(boxes[:, 0], 0.0), np.maximum(boxes[:, 1], 0.0)
+    vx1 = np.minimum(boxes[:, 0] + boxes[:, 2], float(img_w))
+    vy1 = np.minimum(boxes[:, 1] + boxes[:, 3], float(img_h))
+    visible = (vx1 > vx0) & (vy1 > vy0)
+    cx, cy = (vx0 + vx1) / 2 / STRIDE, (vy0 + vy1) / 2 / STRIDE
+    rx = np.maximum(window * boxes[:, 2] / STRIDE, 1.0)
+    ry = np.maximum(window * boxes[:, 3] / STRIDE, 1.0)
+    # a centre at pixel p is encoded at cell floor(p / STRIDE) (peaks() decodes cell j as j x STRIDE + offset):
+    # the window is every cell that holds a centre within +- r of the visible part's centre
+    x0 = np.maximum(np.floor(cx - rx), 0).astype(np.int64)
+    x1 = np.minimum(np.floor(cx + rx), w - 1).astype(np.int64)
+    y0 = np.maximum(np.floor(cy - ry), 0).astype(np.int64)
+    y1 = np.minimum(np.floor(cy + ry), h - 1).astype(np.int64)
+    for k in range(len(boxes)):
+        if not visible[k] or x0[k] > x1[k] or y0[k] > y1[k]:
+            continue  # nothing of the box in the image: nothing to regress to
+        patch = heat[y0[k]:y1[k] + 1, x0[k]:x1[k] + 1]
+        flat = int(torch.argmax(patch))
+        i, j = y0[k] + flat // patch.shape[1], x0[k] + flat % patch.shape[1]
+        wh = (size[:, i, j].to(torch.float64).exp() * STRIDE).clamp(min=1.0).numpy()
+        off = offset[:, i, j].to(torch.float64).numpy()
+        bx, by = (j + off[0]) * STRIDE, (i + off[1]) * STRIDE
+        out_boxes[k] = (bx - wh[0] / 2, by - wh[1] / 2, wh[0], wh[1])
+        out_scores[k] = float(torch.sigmoid(patch.reshape(-1)[flat]))
+    return out_boxes, out_scores

@@ -46,10 +46,18 @@ class Predictor:
         self.min_score, self.nms_iou, self.top_k = float(min_score), float(nms_iou), int(top_k)
 
     @torch.inference_mode()
+    def dense(self, frames: list[np.ndarray]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The network's outputs on CPU: heatmap logits (B, 1, h, w), log sizes and offsets (B, 2, h, w)."""
+        device = next(self.model.parameters()).device
+        heat, size, offset = self.model(frames_to_tensor(frames).to(device))
+        return heat.cpu(), size.cpu(), offset.cpu()
+
+    def decode(self, dense: tuple[torch.Tensor, torch.Tensor, torch.Tensor]) -> list[np.ndarray]:
+        """Dense outputs -> one (N, 5) ``x y w h score`` array per frame (peaks, then NMS)."""
+        dets = peaks(*dense, self.top_k, self.min_score)
+        return [nms(d, self.nms_iou) for d in dets]
+
     def __call__(self, frames: list[np.ndarray]) -> list[np.ndarray]:
         if not frames:
             return []
-        device = next(self.model.parameters()).device
-        heat, size, offset = self.model(frames_to_tensor(frames).to(device))
-        dets = peaks(heat.cpu(), size.cpu(), offset.cpu(), self.top_k, self.min_score)
-        return [nms(d, self.nms_iou) for d in dets]
+        return self.decode(self.dense(frames))

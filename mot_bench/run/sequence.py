@@ -16,10 +16,10 @@ from typing import Any, Iterator
 
 from mot_bench.data.sequence import Dataset, Tracks
 from mot_bench.envs.actions import update_to_action
-from mot_bench.errors import ActionError, MotBenchError
-from mot_bench.plugins import ResolvedPlugin, resolve_plugin
+from mot_bench.errors import ActionError, ConfigError, MotBenchError, PluginError
+from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
 from mot_bench.protocol import Cell
-from mot_bench.tracker import TrackerAdapter
+from mot_bench.tracker import TrackerAdapter, detector_mismatch, missing_detector_methods
 
 
 class TrackerTimeout(Exception):
@@ -101,6 +101,7 @@ class RunSpec:
         self.detector_plugin = (self.detector if isinstance(self.detector, ResolvedPlugin)
                                 else resolve_plugin("detectors", self.detector, self.detector_params))
         self.tracker, self.detector = self.tracker_plugin.name, self.detector_plugin.name
+        check_detector_fits(self.tracker_plugin, self.detector_plugin)
 
     @property
     def fold_aware(self) -> bool:
@@ -150,6 +151,24 @@ class CellResult:
         }
 
 
+def check_detector_fits(tracker: ResolvedPlugin, detector: ResolvedPlugin) -> None:
+    """Refuse, in one line and before anything is built or written, a tracker that calls a detector capability
+    (``detector_methods``, e.g. ``regress``) that the run's detector class lacks; the line also names the
+    registered detectors that have it (found by what they have, never by name)."""
+    missing = missing_detector_methods(tracker.cls, detector.cls)
+    if not missing:
+        return
+    fitting = []
+    for name, plugin in available("detectors").items():
+        try:
+            cls = plugin.load()
+        except PluginError:  # a broken detector plug-in is no candidate; it is reported when asked for
+            continue
+        if not missing_detector_methods(tracker.cls, cls):
+            fitting.append(name)
+    raise ConfigError(detector_mismatch(tracker.name, detector.name, missing, fitting))
+
+
 def _takes_cell_fold(plugin: ResolvedPlugin) -> bool:
     return plugin.fold_aware and not plugin.fold_given
 
@@ -180,6 +199,8 @@ def has_identity_gallery(dataset: Dataset) -> bool:
 def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) -> CellResult:
     """Play one sequence with a fresh tracker; never raises for tracker faults (they fail the cell).
 
+    A tracker that declares ``needs_detector`` is handed the cell's detector (the instance the environment
+    detects with) before its ``reset``.
     A tracker that declares a gallery (``known_identities()``) is also scored open-world (ReID-Acc,
     OOD-AUC-PR, UnknownAsKnown: :mod:`mot_bench.metrics.openworld`) on a dataset with an identity gallery
     (:func:`has_identity_gallery`); elsewhere those keys are None (not scored).
@@ -189,6 +210,7 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     started = time.perf_counter()
     tracker = TrackerAdapter(spec.tracker_plugin.build(**spec.tracker_overrides(cell)))
     detector = spec.detector_plugin.build(**spec.detector_overrides(cell))
+    tracker.attach_detector(detector)  # a joint detector-tracker (needs_detector) gets the cell's own detector
     pixels = tracker.needs_frames or bool(getattr(detector, "needs_frames", False))
     if pixels and not dataset[cell.sequence].has_frames:
         # e.g. V-IOU on a MOTChallenge folder where only some sequences ship images: skip this one, go on

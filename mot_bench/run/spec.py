@@ -16,7 +16,7 @@ from mot_bench.errors import ConfigError
 from mot_bench.plugins import resolve_plugin
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, Selection, cells, has_protocol, select
 from mot_bench.run.progress import note
-from mot_bench.run.sequence import RunSpec
+from mot_bench.run.sequence import RunSpec, check_detector_fits
 
 # dataset kinds whose format has no detection files: the oracle (ground truth through the seeded detector
 # model) is their default detection source; a MOTChallenge folder must ship det/det.txt or ask for the oracle
@@ -122,13 +122,16 @@ def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
     from mot_bench.data.specs import load_dataset
 
     tracker = resolve_plugin("trackers", request.tracker, request.tracker_params)  # before loading data: fail fast
+    given = resolve_plugin("detectors", request.detector, request.detector_params) if request.detector else None
+    if given is not None:
+        check_detector_fits(tracker, given)  # e.g. a re-localising tracker with --detector file: before any data
     if progress:
         note_synthetic_build(request.dataset)
     dataset = load_dataset(request.dataset, skip_bad=request.skip_bad)
     selection = select(dataset, request.split, request.fold)  # the one split/fold rule (mot_bench.protocol)
     if selection.note:
         note(selection.note)
-    detector = resolve_plugin("detectors", request.detector or default_detector(dataset), request.detector_params)
+    detector = given or resolve_plugin("detectors", default_detector(dataset), request.detector_params)
     spec = RunSpec(tracker, detector=detector, seed=request.seed, frame_budget=request.frame_budget)
     todo = cells(dataset, selection.split, selection.folds, request.protocol)
     # a per-fold detector model (a learned detector's checkpoint) must exist for every fold before anything is
