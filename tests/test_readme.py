@@ -4,7 +4,8 @@ How each block runs; the substitutions listed here are the only differences from
 
 - ``python`` blocks run as written in a fresh folder (the environment block plays ``synthetic:tiny`` itself). A
   block defining a tracker is also saved as the module its ``toml`` block names (``my_package.py``) and played by
-  ``mot-bench run --tracker my_package:MyTracker --param threshold=0.3``, as the README's text says.
+  ``mot-bench run --tracker my_package:MyTracker --param threshold=0.3``, as the README's text says (a tracker that
+  declares ``detector_methods`` with ``--detector centernet``, the detector the README names for it).
 - ``toml`` blocks: their entry points become an installed distribution's ``entry_points.txt`` beside that module,
   and ``mot-bench list`` (a fresh process) must list every name.
 - ``bash`` blocks: each line is a command (``#`` comments dropped, ``&&`` chains run in order). ``mot-bench ...``
@@ -232,11 +233,13 @@ def test_python_block(block: Block, cache, tmp_path: Path, monkeypatch, capsys) 
         # played the way the README's text runs it unregistered: module:Class from the module its toml names
         targets = [v for b in BLOCKS if b.lang == "toml" for group in _entry_points(b).values()
                    for v in group.values() if v.endswith(f":{cls}")]
-        module = targets[0].partition(":")[0] if targets else "readme_tracker"
+        module = targets[0].partition(":")[0] if targets else f"readme_{cls.lower()}"  # one module per class
         (tmp_path / f"{module}.py").write_text(block.text, encoding="utf-8")
         monkeypatch.syspath_prepend(str(tmp_path))
         argv = ["run", "--tracker", f"{module}:{cls}", "--dataset", TINY, "--output", str(tmp_path / "run")]
         argv += ["--param", "threshold=0.3"] if "threshold" in block.text else []
+        # a tracker calling a detector capability runs with the learned detector, which has it (the README says so)
+        argv += ["--detector", "centernet"] if getattr(namespace[cls], "detector_methods", ()) else []
         assert main(argv) == 0, capsys.readouterr().err
         assert (tmp_path / "run" / "metrics.json").is_file()
 

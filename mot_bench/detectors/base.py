@@ -5,6 +5,16 @@ sequence, then ``detect(frame_number, frame)`` returns an ``(N, 5)`` array ``x y
 the detector's own output order (trackers break ties by it). Detectors that read pixels set
 ``needs_frames = True``; others get ``frame=None``.
 
+Optional capabilities (methods a detector may have; a tracker that calls one declares it in its
+``detector_methods``, and a run with a detector lacking it is refused in one line before anything is played):
+
+``regress(frame_number, frame, boxes) -> (boxes, scores)``
+    Re-localise the ``(M, 4) x y w h`` boxes of tracks from the previous frame in frame ``frame_number`` (the
+    image ``frame``): ``(M, 4)`` boxes and ``(M,)`` scores in the same order, score in [0, 1] (how sure the
+    detector is that a person is there; 0 for none). Tracktor-style trackers call it after ``detect`` of the same
+    frame, so a network detector should keep that frame's outputs rather than run twice (the learned
+    ``centernet`` detector does; it re-localises at the heatmap's peak near each box).
+
 Register through the entry-point group ``mot_bench.detectors`` (the bundled ``oracle``, ``file`` and ``hog``
 do), the :func:`mot_bench.plugins.register_detector` decorator, or a ``module:ClassName`` reference.
 """
