@@ -18,12 +18,16 @@ phil-bergmann/tracking_wo_bnw):
    ``max_features_num`` embeddings) among pairs whose boxes overlap by IoU >= ``reid_iou_threshold``; a matched
    track resumes with its old id; the rest start new tracks.
 
-Reported each frame: the active tracks' boxes. The bundled detections (the environment's ``detections``) are the
+Reported each frame: the active tracks' boxes (ids from 1). Two small departures from the reference, both ours: a
+deactivated track keeps its box motion-compensated into the frame it died in (the reference keeps the box of the
+frame before, uncompensated), and regressed boxes are not clipped to the image (the benchmark's boxes of people cut
+by the frame extend beyond it, and so do the learned detector's). The bundled detections (the environment's ``detections``) are the
 cell's detector's own output on the frame ("private" detections, the reference's ``public_detections: False``);
 they are not re-regressed.
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,7 +159,14 @@ class TracktorTracker(Tracker):
         self._active: list[_Track] = []
         self._inactive: list[_Track] = []
         self._previous_gray: np.ndarray | None = None
+        self._sequence = info.name if info is not None else "the sequence"
         self.align_failures = 0  # frames whose ECC did not converge (no compensation there)
+
+    def finish(self) -> None:
+        """Say on stderr on how many frames ECC failed (those were tracked without camera motion compensation)."""
+        if self.align_failures:
+            print(f"tracktor: ECC alignment did not converge on {self.align_failures} of {self._frame} frames of "
+                  f"{self._sequence}; they were tracked without camera motion compensation", file=sys.stderr)
 
     # --- steps ---------------------------------------------------------------------------------------
 

@@ -155,6 +155,22 @@ def test_ecc_on_a_blank_frame_is_no_compensation():
     assert not converged and np.array_equal(warp, np.eye(2, 3))
 
 
+def test_frames_without_alignment_are_said_at_the_end(capsys):
+    """A blank video gives ECC nothing to align: the tracker says so once, at the end of the sequence."""
+    class Nothing:
+        def regress(self, frame_number, frame, boxes):
+            return np.asarray(boxes, float), np.ones(len(boxes))
+
+    tracker = TracktorTracker()
+    tracker.attach_detector(Nothing())
+    tracker.reset(None)
+    blank = np.full((60, 80, 3), 128, np.uint8)
+    for _ in range(3):
+        tracker.update(np.array([[10.0, 10.0, 10.0, 30.0, 0.9]]), blank)
+    assert tracker.align_failures == 2 and tracker.finish() is None
+    assert "ECC alignment did not converge on 2 of 3 frames" in capsys.readouterr().err
+
+
 def test_to_gray_is_one_channel():
     assert to_gray(np.zeros((6, 8, 3), np.uint8)).shape == (6, 8)
 
