@@ -352,6 +352,13 @@ def test_a_detector_that_cannot_regress_is_one_line_exit_2_and_nothing_written(t
     assert not out.exists()
 
 
+def test_the_detector_is_checked_before_any_data_is_loaded(tmp_path, capsys):
+    rc = main(["run", "--tracker", "tracktor", "--detector", "file", "--dataset", f"mot:{tmp_path / 'no-such-folder'}",
+               "--output", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "detector 'file' has no regress()" in err and "no-such-folder" not in err
+
+
 def test_the_default_detector_is_checked_too(tmp_path, capsys, cache):
     """synthetic:tiny defaults to the oracle, which cannot re-localise."""
     rc = main(["run", "--tracker", "tracktor", "--dataset", TINY, "--output", str(tmp_path / "run")])
