@@ -1,4 +1,4 @@
-"""Tracktor's speed at about 20 people per frame, 2 torch threads: the learned detector plus the tracker.
+"""Tracktor's speed at about 20 people per frame, 2 torch threads (and 1): the learned detector plus the tracker.
 
 Run: ``python -m pytest benchmarks/bench_tracktor.py --benchmark-only`` (fps = frames / mean time). Input: the first
 60 frames of the embedded benchmark's ``19-06-2024-2-3`` (fold 0's test split, 640x360, 20.2 evaluated people per
@@ -18,7 +18,6 @@ import torch
 
 SEQUENCE = "19-06-2024-2-3"
 FRAMES = 60
-THREADS = 2
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +30,9 @@ def clip():
     return seq, frames, people
 
 
-@pytest.mark.parametrize("encoder", ["none", "vmf"])
-def test_tracktor_fps_20_people_2_threads(benchmark, clip, encoder):
+@pytest.mark.parametrize("encoder, threads", [("none", 2), ("vmf", 2), ("none", 1)])
+def test_tracktor_fps_20_people(benchmark, clip, encoder, threads):
+    """The 2-thread rows are the issue's; the 1-thread row shows what a machine with one free core gets."""
     from baselines.tracktor import TracktorTracker
     from mot_bench.detectors.centernet import CenterNetDetector
 
@@ -58,7 +58,7 @@ def test_tracktor_fps_20_people_2_threads(benchmark, clip, encoder):
         return tracks
 
     old = torch.get_num_threads()
-    torch.set_num_threads(THREADS)
+    torch.set_num_threads(threads)
     try:
         tracks = benchmark.pedantic(play, rounds=3, iterations=1, warmup_rounds=1)
     finally:
@@ -66,7 +66,7 @@ def test_tracktor_fps_20_people_2_threads(benchmark, clip, encoder):
     assert tracks > 0
     mean = benchmark.stats.stats.mean
     benchmark.extra_info.update(
-        fps=len(frames) / mean, threads=THREADS, encoder=encoder, people_per_frame=round(people, 1),
+        fps=len(frames) / mean, threads=threads, encoder=encoder, people_per_frame=round(people, 1),
         tracks_per_frame=round(tracks / len(frames), 1),
         detector_ms_per_frame=1000 * split["detect"] / (split["runs"] * len(frames)),
         tracker_ms_per_frame=1000 * split["track"] / (split["runs"] * len(frames)))
