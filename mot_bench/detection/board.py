@@ -9,9 +9,13 @@ A declaration in ``leaderboards/methods.json``::
 A fold-aware detector (``centernet``) gets each fold's committed checkpoint, as in ``mot-bench run``; its fold
 entries record the SHA-256 of that checkpoint, so ``--check`` notices a retrained one whose AP stays inside the
 tolerance. ``fps`` is left out of rows: it is a property of the machine, not of the method (BENCHMARKS.md has it).
+The boxes come through :mod:`mot_bench.detection.cache` (detected once per fold, remade when the weights, the
+sequences or the detection code change), which the ``tracking-learned`` rows replay too.
 """
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 from mot_bench.leaderboard import TaskResult, register_task
@@ -21,25 +25,30 @@ ROW_KEYS = ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visibl
             "num_gt", "frames")
 
 
-def _score_fold(benchmark: str, detector: str, params: list[str], fold: int, seed: int) -> dict[str, Any]:
-    from mot_bench.detection.benchmark import build_detector, run_detector, score_fold
+def _score_fold(benchmark: str, detector: str, params: list[str], fold: int, seed: int, root: str
+                ) -> dict[str, Any]:
+    """Score fold ``fold`` from its cached det files (the boxes the detector gives, floats exact)."""
+    from mot_bench.data.mot import read_mot_detections
+    from mot_bench.detection.benchmark import FoldDetections, score_fold
+    from mot_bench.detection.cache import COMPLETE
     from mot_bench.executors import worker_dataset
 
     dataset = worker_dataset(benchmark)
-    det = build_detector(detector, params, fold)
-    scores = score_fold(dataset, run_detector(dataset, det, detector, fold, "test", seed))
+    folder = Path(root) / f"fold{fold}"
+    record = json.loads((folder / COMPLETE).read_text(encoding="utf-8"))
+    detections = {name: read_mot_detections(folder / f"{name}.txt") for name in record["sequences"]}
+    frames = sum(record["sequences"].values())
+    scores = score_fold(dataset, FoldDetections(fold, detections, frames, 0.0))
     values = {k: scores[k] for k in ROW_KEYS if k in scores}
-    path = getattr(det, "checkpoint_file", None)  # a trained detector's weights
-    if path is not None:
-        from mot_bench.io import file_sha256
-
-        values["checkpoint_sha256"] = file_sha256(path)
+    if record.get("weights_sha256") is not None:
+        values["checkpoint_sha256"] = record["weights_sha256"]
     return values
 
 
 def run_detection(decl: dict[str, Any], benchmark: str, folds: Any, workers: int) -> TaskResult:
     """Score the declared detector on ``folds`` ("all", "0,2" or an int), ``workers`` folds at a time."""
     from mot_bench.data.specs import load_dataset
+    from mot_bench.detection.cache import cached_detections
     from mot_bench.executors import map_jobs, share_dataset
     from mot_bench.protocol import parse_folds
 
@@ -48,7 +57,8 @@ def run_detection(decl: dict[str, Any], benchmark: str, folds: Any, workers: int
     chosen = parse_folds(str(folds), dataset)
     detector, params = str(decl["detector"]), [str(p) for p in decl.get("detector_params", [])]
     seed = int(decl.get("seed", 0))
-    jobs = [(benchmark, detector, params, f, seed) for f in chosen]
+    root = cached_detections(benchmark, detector, params, [int(f) for f in chosen if f is not None], seed, workers)
+    jobs = [(benchmark, detector, params, f, seed, str(root)) for f in chosen]
     per_fold = {str(f): values for f, values in zip(chosen, map_jobs(_score_fold, jobs, workers))}
     config = {"detector": detector, "detector_params": params, "dataset": benchmark, "split": "test", "seed": seed}
     return TaskResult(per_fold, config)

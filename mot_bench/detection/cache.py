@@ -1,14 +1,14 @@
-"""Detections computed once and replayed from MOTChallenge det files: how a tracking board on a learned detector
-stays fast and exact to re-check (every tracker row of a fold reads the same boxes; the network runs once).
+"""Detections computed once and replayed from MOTChallenge det files: how a tracking board on a learned detector stays
+fast and exact to re-check (every tracker row of a fold reads the same boxes; the network runs once).
 
 Layout: ``<cache>/detections/<source>/fold<K>/<sequence>.txt`` plus ``complete.json``, where ``<cache>`` is
 ``$MOT_BENCH_CACHE`` or ``~/.cache/mot-bench`` (:func:`mot_bench.reid.data.cache_root`) and ``<source>`` a hash of
-the dataset, the detector, its parameters and the seed. ``complete.json`` records what the fold's files were made
-from (the fold's sequences and, for a trained detector, the SHA-256 of its weights): a retrained checkpoint or a
-changed dataset makes them again. A fold is written into a temporary folder and renamed into place, so an
-interrupted run leaves no half-written fold. The files are ``mot-bench detect``'s own (:mod:`.benchmark`), and
-``--detector file --detector-param path=<cache>/detections/<source>`` replays them fold by fold; the numbers
-equal tracking on the live detector (det files keep every float exactly).
+the dataset, the detector, its parameters, the seed and the detection code (:func:`code_digest`). ``complete.json``
+records what the fold's files were made from (the fold's sequences and, for a trained detector, the SHA-256 of its
+weights): a retrained checkpoint or a changed dataset makes them again. A fold is written into a temporary folder
+and renamed into place, so an interrupted run leaves no half-written fold. The files are ``mot-bench detect``'s own
+(:mod:`.benchmark`), and ``--detector file --detector-param path=<cache>/detections/<source>`` replays them fold by
+fold; the numbers equal tracking on the live detector (det files keep every float exactly).
 """
 from __future__ import annotations
 
@@ -29,12 +29,24 @@ def _digest(items: Any) -> str:
     return hashlib.sha256(json.dumps(items, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def code_digest() -> str:
+    """A hash of the code that makes boxes (the ``mot_bench.detection`` and ``mot_bench.detectors`` sources), so a
+    change of decoding or of a detector makes the files again, while committing a checkpoint does not."""
+    import mot_bench
+
+    root = Path(mot_bench.__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted([*(root / "detection").glob("*.py"), *(root / "detectors").glob("*.py")]):
+        h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def source_dir(dataset: Dataset, detector: str, params: list[str], seed: int) -> Path:
     from mot_bench.reid.data import cache_root
 
     meta = {k: dataset.meta[k] for k in ("variant", "seed", "generator_version") if k in dataset.meta}
     key = _digest({"format": CACHE_FORMAT, "dataset": dataset.spec, "meta": meta, "detector": detector,
-                   "params": list(params), "seed": int(seed)})
+                   "params": list(params), "seed": int(seed), "code": code_digest()})
     return cache_root(dataset) / "detections" / f"{detector}-{key}"
 
 
