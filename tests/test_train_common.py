@@ -31,4 +31,4 @@ def test_every_trainer_uses_the_shared_checks() -> None:
     for module in (train_cmd, train_simclr):
         assert module.check_tracking_fold is check_tracking_fold
     assert train_cmd.OTHER_TRAINERS == {"simclr": train_simclr, "detector": train_detector}
-    assert "check_tracking_fold" in train_detector.main.__code__.co_names  # the detector trainer's fold check too
+    assert "check_tracking_fold" in train_detector.train_fold.__code__.co_names  # the detector trainer's fold check too
