@@ -13,6 +13,9 @@ Layout of a board folder:
     <benchmark>/<protocol>/<task>.json      one row per method (written only by ``--update``)
     <benchmark>/<protocol>/<task>.md        the rendered table
 
+Relative paths in declarations (a model folder such as ``mot_bench/models/simclr/fold0``) are relative to the
+folder that holds the board folder (for the committed board: the checkout), whatever the current folder.
+
 A method declaration: ``{"method": NAME, "tracker": ..., "params": [...], "detector": ..., "folds": "all",
 "check_folds": [0], "tolerance": 0.0}`` (tracking; re-ID and OOD tasks declare their own keys). ``--check``
 re-runs each declaration on its ``check_folds`` and compares every metric of those folds with the stored row:
@@ -22,6 +25,7 @@ either direction fails; ``--update`` records the new truth.
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import math
@@ -231,12 +235,13 @@ def _select(decl: dict[str, Any], method: str | None) -> list[tuple[str, dict[st
 
 
 def _rerun(task: str, m: dict[str, Any], benchmark: str, folds: Any, workers: int,
-           failed: list[dict[str, Any]] | None) -> TaskResult | None:
+           failed: list[dict[str, Any]] | None, base: Path) -> TaskResult | None:
     """``TASK_RUNNERS[task](...)``; a failure raises, or is appended to ``failed`` (keep going) and gives None."""
     from mot_bench.partial import failure, reason_of
 
     try:
-        return TASK_RUNNERS[task](m, benchmark, folds, workers)
+        with contextlib.chdir(base):  # relative paths in methods.json (a model folder) are relative to the board's parent
+            return TASK_RUNNERS[task](m, benchmark, folds, workers)
     except Exception as exc:
         if failed is None:
             raise
@@ -264,7 +269,7 @@ def update(board: Path, method: str | None = None, workers: int = 1, log: Callab
         if runner is None:
             raise ConfigError(f"task {task!r} has no runner installed")
         log(f"updating {task}/{m['method']} ...")
-        result = _rerun(task, m, benchmark, m.get("folds", "all"), workers, failed)
+        result = _rerun(task, m, benchmark, m.get("folds", "all"), workers, failed, board.resolve().parent)
         if result is None:
             log(f"{task}/{m['method']} FAILED: {failed[-1]['reason']}; its committed row is kept")
             continue
@@ -350,7 +355,8 @@ def check(board: Path, method: str | None = None, workers: int = 1, log: Callabl
             log(f"{task}/{name}: no check folds declared, nothing re-run")
             continue
         log(f"checking {task}/{name} on folds {folds} (tolerance {tolerance:g}) ...")
-        result = _rerun(task, m, benchmark, ",".join(str(f) for f in folds), workers, failed)  # one pool over all
+        result = _rerun(task, m, benchmark, ",".join(str(f) for f in folds), workers, failed,
+                        board.resolve().parent)  # one pool over all
         if result is None:
             problems.append(f"{task}/{name}: re-run failed: {failed[-1]['reason']}")
             continue

@@ -208,3 +208,20 @@ def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_p
     assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
     tasks = {(r["task"], r["method"], r["config"]["detector"]) for r in json.loads(capsys.readouterr().out)}
     assert ("tracking-learned", "SORT", "oracle") in tasks and ("tracking", "IOU", "oracle") in tasks
+
+
+def test_relative_model_paths_are_the_boards_parents_from_any_folder(tmp_path, cache, capsys, monkeypatch):
+    """A declaration's relative model folder is found from another current folder (it broke outside the checkout)."""
+    _train_tiny(tmp_path / "models" / "mine", seed=1)
+    board = tmp_path / "board"
+    board.mkdir()
+    methods = {"benchmark": "synthetic:tiny", "tasks": {
+        "reid": [{"method": "mine", "model": "models/mine", "folds": "0", "check_folds": [0], "tolerance": 0.0}]}}
+    (board / "methods.json").write_text(json.dumps(methods))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) == 0
+    capsys.readouterr()
+    assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
+    assert Path.cwd() == elsewhere  # the current folder is given back
