@@ -100,6 +100,9 @@ def main(args: argparse.Namespace) -> int:
         jobs = [(options, k) for k in folds]
         codes = list(map_on(args.executor, train_fold_worker, jobs, args.workers, args.address,
                             cpus_per_job=int(args.threads)))
+        if args.executor == "ray":  # Ray workers' own lines do not reach this terminal
+            for k in folds:
+                print(f"fold {k}: wrote {_fold_out(vars(args), k, True) / 'model.pt'}")
     return max(codes)
 
 
