@@ -45,6 +45,7 @@ GAP_NOTES = {
                "than 10% in it; the quadratic fragmentation count of motmetrics is already replaced by our own",
     "frames": "cost per frame should not grow with sequence length",
     "people": "a growth exponent above 2 means worse than quadratic in people per frame",
+    "detector": "the network's convolutions at stride 4 on the whole padded frame are nearly all of the time",
     "workers": "two workers on two cores also share the machine with start-up, the dataset load and result writing, "
                "which stay sequential",
 }
@@ -59,6 +60,26 @@ def _extra(data: dict, fullname_end: str) -> dict:
         if bench["fullname"].endswith(fullname_end):
             return bench.get("extra_info", {})
     return {}
+
+
+def _mean(data: dict, fullname_end: str) -> float | None:
+    for bench in data.get("benchmarks", []):
+        if bench["fullname"].endswith(fullname_end):
+            return float(bench["stats"]["mean"])
+    return None
+
+
+def _ratio(data: dict, numerator: str, denominator: str) -> float | None:
+    """Mean time of one benchmark over another's, both of this run."""
+    top, bottom = _mean(data, numerator), _mean(data, denominator)
+    return None if top is None or not bottom else top / bottom
+
+
+def _reported(label: str, values: list[tuple[str, float | None]]) -> str:
+    """A measured rate the issues ask to report but set no goal for."""
+    shown = ", ".join(f"{name} {v:.3g}" if name else f"{v:.3g}" for name, v in values if v is not None)
+    shown = shown or "not measured in this run"
+    return f"| {label} | none set (reported) | {shown} | - |"
 
 
 def _density_label(data: dict, fullname_end: str, scene: str) -> str:
@@ -106,6 +127,14 @@ def targets(data: dict) -> list[str]:
     if vmf5 and vmf80:
         people.append(("vmf", math.log(vmf5 / vmf80) / math.log(80 / 5)))
     workers = _extra(data, "bench_run.py::test_workers_speedup").get("workers_speedup")
+    detector = [(f"{n} thread{'s' if n > 1 else ''}", _extra(data, f"test_detector_fps_640x360[{n}]").get("fps"))
+                for n in (2, 1)]
+    bf16 = _ratio(data, "test_training_step_batch16_256x384[fp32]", "test_training_step_batch16_256x384[bf16]")
+    onnx = _ratio(data, "test_network_only_pytorch_against_onnxruntime_1_thread[pytorch]",
+                  "test_network_only_pytorch_against_onnxruntime_1_thread[onnxruntime]")
+    tracktor = [(f"{label}, {n} thread{'s' if n > 1 else ''}",
+                 _extra(data, f"test_tracktor_fps_20_people[{encoder}-{n}]").get("fps"))
+                for label, encoder, n in (("plain", "none", 2), ("vMF re-ID", "vmf", 2), ("plain", "none", 1))]
     return [
         "## Targets",
         "",
@@ -144,6 +173,12 @@ def targets(data: dict) -> list[str]:
                 lambda v: v <= 2.0, "people"),
         _target("`mot-bench run` with --workers 2 over --workers 1 (V-IOU, 6 videos)", [("", workers)], ">= 1.7",
                 lambda v: v >= 1.7, "workers"),
+        _target("learned detector (`centernet`) frames per second, whole 640x360 frames", detector[:1], ">= 15",
+                lambda v: v >= 15, "detector", reference=detector[1:]),
+        _reported("detector training step, float32 time / bfloat16 autocast time (batch 16, 1 thread)",
+                  [("", bf16)]),
+        _reported("detector network, PyTorch time / ONNX Runtime time (one 640x360 frame, 1 thread)", [("", onnx)]),
+        _reported("Tracktor frames per second at ~20 people per frame, learned detector included", tracktor),
         "",
     ]
 

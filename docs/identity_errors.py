@@ -12,6 +12,7 @@ On the embedded benchmark, transfers between look-alikes (different people who w
 ``lookalike_group`` in the identities' attributes) are counted apart: appearance cannot tell them apart.
 
     python docs/identity_errors.py --tracker vmf --split validation --fold 0 [--param NAME=VALUE ...]
+        [--detector NAME --detector-param NAME=VALUE ...]
 """
 from __future__ import annotations
 
@@ -79,10 +80,12 @@ def _main() -> None:
     parser.add_argument("--split", default="validation")
     parser.add_argument("--fold", type=int, default=0)
     parser.add_argument("--detector", default="oracle")
+    parser.add_argument("--detector-param", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     dataset = load_dataset(args.dataset)
-    spec = RunSpec(args.tracker, args.param, detector=args.detector, seed=args.seed)
+    spec = RunSpec(args.tracker, args.param, detector=args.detector, detector_params=args.detector_param,
+                   seed=args.seed)
     group_of = {k: meta.attributes.get("lookalike_group") for k, meta in dataset.identities().items()}
     counts: Counter = Counter()
     jumps: dict[str, list[float]] = {"continuation": [], "transfer": []}
@@ -95,7 +98,8 @@ def _main() -> None:
                  for kind, values in jumps.items()}
     transfers = np.asarray(jumps["transfer"])
     print(json.dumps({
-        "tracker": args.tracker, "params": args.param, "split": args.split, "fold": args.fold,
+        "tracker": args.tracker, "params": args.param, "detector": args.detector,
+        "detector_params": args.detector_param, "split": args.split, "fold": args.fold,
         "counts": dict(counts),
         "jump_heights_per_frame_p10_p50_p90": quantiles,
         "transfers_over_1_height_per_frame": int((transfers > 1).sum()),

@@ -55,3 +55,28 @@ def test_targets_read_the_ratios_and_say_why_when_missed():
     assert "vmf 2" in people and people.endswith("| met |")  # 256x the cost for 16x the people: exactly quadratic
     text = summarize.summarize(data)
     assert text.index("## Targets") < text.index("## Every benchmark")
+
+
+def test_the_detector_and_tracktor_rows_are_ratios_of_this_runs_own_means():
+    summarize = _module()
+
+    def timed(fullname: str, mean: float, **extra) -> dict:
+        return {"fullname": fullname, "extra_info": extra, "stats": {"mean": mean, "median": mean, "rounds": 3}}
+
+    data = {"benchmarks": [
+        timed("benchmarks/bench_detector.py::test_detector_fps_640x360[1]", 0.1, fps=10.0),
+        timed("benchmarks/bench_detector.py::test_detector_fps_640x360[2]", 0.08, fps=12.5),
+        timed("benchmarks/bench_detector.py::test_training_step_batch16_256x384[fp32]", 0.9),
+        timed("benchmarks/bench_detector.py::test_training_step_batch16_256x384[bf16]", 0.3),
+        timed("benchmarks/bench_detector.py::test_network_only_pytorch_against_onnxruntime_1_thread[pytorch]", 0.02),
+        timed("benchmarks/bench_detector.py::test_network_only_pytorch_against_onnxruntime_1_thread[onnxruntime]",
+              0.04),
+        timed("benchmarks/bench_tracktor.py::test_tracktor_fps_20_people[none-2]", 1.0, fps=8.0),
+    ]}
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in summarize.targets(data) if line.startswith("| ")}
+    detector = rows["learned detector (`centernet`) frames per second, whole 640x360 frames"]
+    assert "| 2 threads 12.5 (for reference: 1 thread 10) | not met:" in detector
+    assert "| 3 | - |" in rows["detector training step, float32 time / bfloat16 autocast time (batch 16, 1 thread)"]
+    assert "| 0.5 | - |" in rows["detector network, PyTorch time / ONNX Runtime time (one 640x360 frame, 1 thread)"]
+    tracktor = rows["Tracktor frames per second at ~20 people per frame, learned detector included"]
+    assert "none set (reported) | plain, 2 threads 8 |" in tracktor and "vMF" not in tracktor  # only what was run

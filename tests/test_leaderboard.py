@@ -202,12 +202,49 @@ def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_p
     root = source_dir(worker_dataset("synthetic:tiny"), "oracle", [], 0)  # the dataset object the runner used
     assert (root / "fold0" / COMPLETE).is_file() and (root / "fold1" / COMPLETE).is_file()
     assert "tracking-learned" in (folder / "tracking-learned.md").read_text()
+    assert "Tracked on the boxes of: `oracle`" in (folder / "tracking-learned.md").read_text()
     capsys.readouterr()
     assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
     capsys.readouterr()
     assert main(["leaderboard", "--json", "--leaderboard", str(board)]) == 0
     tasks = {(r["task"], r["method"], r["config"]["detector"]) for r in json.loads(capsys.readouterr().out)}
     assert ("tracking-learned", "SORT", "oracle") in tasks and ("tracking", "IOU", "oracle") in tasks
+
+
+def test_a_replayed_boards_min_score_filters_the_cached_boxes_as_the_file_detector_does(tmp_path, cache, capsys):
+    """detections.min_score keeps the cache of the whole output and replays only the boxes scoring at least T."""
+    from mot_bench.detection.cache import source_dir
+    from mot_bench.executors import worker_dataset
+
+    board = tmp_path / "board"
+    board.mkdir()
+    decl = {"method": "SORT", "tracker": "sort", "detections": {"detector": "oracle", "min_score": 0.6},
+            "folds": "0", "check_folds": [0]}
+    methods = {"benchmark": "synthetic:tiny", "tasks": {"tracking-learned": [
+        decl, dict(decl, method="SORT, all boxes", detections={"detector": "oracle"})]}}
+    (board / "methods.json").write_text(json.dumps(methods))
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) == 0
+    rows = {r["method"]: r for r in json.loads(
+        (board / "synthetic-tiny" / "pdestre-v1" / "tracking-learned.json").read_text())["rows"]}
+    assert rows["SORT"]["config"]["detections_min_score"] == 0.6
+    assert rows["SORT, all boxes"]["config"]["detections_min_score"] is None
+    root = source_dir(worker_dataset("synthetic:tiny"), "oracle", [], 0)
+    capsys.readouterr()
+    assert main(["run", "--tracker", "sort", "--dataset", "synthetic:tiny", "--detector", "file", "--detector-param",
+                 f"path={root}", "--detector-param", "min_score=0.6", "--fold", "0", "--quiet", "--json",
+                 "-o", str(tmp_path / "run")]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert rows["SORT"]["folds"]["0"]["MOTA"] == direct["MOTA"]
+    assert rows["SORT"]["folds"]["0"]["FP"] < rows["SORT, all boxes"]["folds"]["0"]["FP"]  # low-score boxes dropped
+    decl["detections"]["min_score"] = "high"
+    (board / "methods.json").write_text(json.dumps(methods))
+    rows_file = board / "synthetic-tiny" / "pdestre-v1" / "tracking-learned.json"
+    before = rows_file.read_bytes()
+    capsys.readouterr()
+    assert main(["leaderboard", "--update", "--leaderboard", str(board), "--method", "SORT"]) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert len(errors) == 1 and "detections.min_score" in errors[0] and "'high'" in errors[0]
+    assert rows_file.read_bytes() == before
 
 
 def test_relative_model_paths_are_the_boards_parents_from_any_folder(tmp_path, cache, capsys, monkeypatch):
