@@ -4,7 +4,9 @@ The digests below are the SHA-256 of the state dicts (keys sorted, raw tensor by
 2-epoch trainings on procedural patches, recorded with the trainers as they were before the loop was shared
 (commit c559c79: train.py and simclr.py each with its own loop). Every trainer and its resumed run must
 reproduce them bit for bit. They are tied to the pinned CPU build of torch (``torch==2.13.0``): another build
-may round differently, so the test skips there rather than fail.
+may round differently, so the test skips there rather than fail. They are also tied to the kernels torch picks for
+the CPU: recorded where ``torch.backends.cpu.get_cpu_capability()`` is "AVX512"; an AVX2-only CPU (seen here: an AMD
+EPYC) gives other digests for all four trainings, so the test skips there too.
 """
 from __future__ import annotations
 
@@ -18,8 +20,14 @@ from mot_bench.reid.simclr import SimCLRSettings, train_simclr
 from mot_bench.reid.toy import toy_patches
 from mot_bench.reid.train import TrainSettings, train_model
 
-pytestmark = pytest.mark.skipif(not torch.__version__.startswith("2.13.0"),
-                                reason=f"digests recorded with torch 2.13.0 CPU, this is {torch.__version__}")
+RECORDED_CPU_CAPABILITY = "AVX512"
+pytestmark = [
+    pytest.mark.skipif(not torch.__version__.startswith("2.13.0"),
+                       reason=f"digests recorded with torch 2.13.0 CPU, this is {torch.__version__}"),
+    pytest.mark.skipif(torch.backends.cpu.get_cpu_capability() != RECORDED_CPU_CAPABILITY,
+                       reason=f"digests recorded on a CPU where torch uses its {RECORDED_CPU_CAPABILITY} kernels, "
+                              f"this one uses {torch.backends.cpu.get_cpu_capability()}"),
+]
 
 QUIET = {"progress": False, "log": lambda m: None}
 BASE = dict(epochs=2, batch_size=8, lr=2e-3, seed=3, threads=1, embedding_dim=16)
