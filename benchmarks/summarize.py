@@ -3,6 +3,11 @@
     python -m pytest benchmarks --benchmark-json=benchmarks/results.json
     python benchmarks/summarize.py benchmarks/results.json BENCHMARKS.md
 
+A file re-measured alone on a quieter machine (``python -m pytest benchmarks/bench_detector.py
+--benchmark-json=detector.json``) can follow the whole run: ``summarize.py results.json detector.json BENCHMARKS.md``
+takes each benchmark from the last file that has it, and the header says which rows came from where. A ratio is
+only ever computed within one file's run.
+
 Ratios (``*_over_*``, ``speedup``, ``*ratio*``) compare two things measured in the same run on the same
 machine, which is what survives a noisy shared machine; absolute times are given for orientation only.
 """
@@ -183,14 +188,37 @@ def targets(data: dict) -> list[str]:
     ]
 
 
+def merge(runs: list[dict]) -> dict:
+    """The first run with each benchmark replaced by the last run that has it; ``reruns`` records which."""
+    merged = dict(runs[0])
+    order = [b["fullname"] for b in runs[0].get("benchmarks", [])]
+    by_name = {b["fullname"]: b for b in runs[0].get("benchmarks", [])}
+    reruns = []
+    for run in runs[1:]:
+        names = [b["fullname"] for b in run.get("benchmarks", [])]
+        for bench in run.get("benchmarks", []):
+            if bench["fullname"] not in by_name:
+                order.append(bench["fullname"])
+            by_name[bench["fullname"]] = bench
+        files = sorted({name.split("::")[0].split("/")[-1] for name in names})
+        reruns.append({"datetime": run.get("datetime", ""), "files": files, "count": len(names)})
+    merged["benchmarks"] = [by_name[name] for name in order]
+    merged["reruns"] = reruns
+    return merged
+
+
 def summarize(data: dict) -> str:
     machine = data.get("machine_info", {})
+    rerun_lines = [f"The rows of {', '.join(f'`{f}`' for f in r['files'])} ({r['count']}) were re-measured alone in "
+                   f"another run ({r['datetime'][:16].replace('T', ' ')} UTC); every ratio is still from one run."
+                   for r in data.get("reruns", [])]
     lines = [
         "# Benchmarks",
         "",
         f"Measured with pytest-benchmark on {machine.get('cpu', {}).get('brand_raw', 'this machine')} "
         f"({machine.get('cpu', {}).get('count', '?')} cores), Python {machine.get('python_version', '?')}, "
         f"{data.get('datetime', '')[:10]}. Produced by `benchmarks/summarize.py`; do not edit by hand.",
+        *(["", *rerun_lines] if rerun_lines else []),
         "",
         *targets(data),
         "## Every benchmark",
@@ -210,9 +238,9 @@ def summarize(data: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    src = Path(argv[1]) if len(argv) > 1 else Path("benchmarks/results.json")
-    dst = Path(argv[2]) if len(argv) > 2 else Path("BENCHMARKS.md")
-    text = summarize(json.loads(src.read_text()))
+    sources = [Path(a) for a in argv[1:] if a.endswith(".json")] or [Path("benchmarks/results.json")]
+    dst = next((Path(a) for a in argv[1:] if not a.endswith(".json")), Path("BENCHMARKS.md"))
+    text = summarize(merge([json.loads(src.read_text()) for src in sources]))
     from mot_bench.io import write_text_atomic
 
     write_text_atomic(dst, text)

@@ -80,3 +80,18 @@ def test_the_detector_and_tracktor_rows_are_ratios_of_this_runs_own_means():
     assert "| 0.5 | - |" in rows["detector network, PyTorch time / ONNX Runtime time (one 640x360 frame, 1 thread)"]
     tracktor = rows["Tracktor frames per second at ~20 people per frame, learned detector included"]
     assert "none set (reported) | plain, 2 threads 8 |" in tracktor and "vMF" not in tracktor  # only what was run
+
+
+def test_a_file_rerun_alone_replaces_its_rows_and_the_header_says_so():
+    summarize = _module()
+    whole = {"datetime": "2026-12-22T00:49:00", "benchmarks": [
+        _bench("benchmarks/bench_cli.py::test_cli_startup", version_over_import_numpy=0.4),
+        _bench("benchmarks/bench_detector.py::test_detector_fps_640x360[2]", fps=4.0)]}
+    alone = {"datetime": "2026-12-22T01:05:00", "benchmarks": [
+        _bench("benchmarks/bench_detector.py::test_detector_fps_640x360[2]", fps=20.0)]}
+    merged = summarize.merge([whole, alone])
+    assert [b["fullname"] for b in merged["benchmarks"]] == [b["fullname"] for b in whole["benchmarks"]]
+    assert merged["benchmarks"][1]["extra_info"]["fps"] == 20.0 and whole["benchmarks"][1]["extra_info"]["fps"] == 4.0
+    text = summarize.summarize(merged)
+    assert "The rows of `bench_detector.py` (1) were re-measured alone in another run (2026-12-22 01:05 UTC)" in text
+    assert "2 threads 20 |" in text

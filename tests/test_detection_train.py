@@ -256,3 +256,20 @@ def test_detection_board_rows_update_check_and_catch_a_retrained_checkpoint(trai
     capsys.readouterr()
     assert main(["leaderboard", "--check", "--leaderboard", str(board), "--method", "detection/learned"]) == 1
     assert "detection/learned fold 1 checkpoint_sha256" in capsys.readouterr().out
+
+
+def test_bf16_on_a_cpu_that_only_emulates_it_is_said_not_switched(tmp_path, tiny, monkeypatch):
+    """An AVX2-only CPU runs bf16 autocast ~10x slower than float32: the trainer says so and keeps bf16."""
+    import mot_bench.detection.train as train_module
+
+    ds, learning, validation = tiny
+    said: list[str] = []
+    monkeypatch.setattr(train_module, "native_bfloat16", lambda: False)
+    result = train_detector(DetectorSettings(**{**TINY, "epochs": 1}), ds, learning, None, tmp_path / "emulated",
+                            progress=False, log=said.append)
+    warnings = [line for line in said if "no native bfloat16" in line]
+    assert len(warnings) == 1 and "--precision fp32" in warnings[0]
+    assert result.config["precision"] == "bf16"
+    assert train_module.bf16_warning(DetectorSettings(**{**TINY, "precision": "fp32"}), torch.device("cpu")) is None
+    monkeypatch.setattr(train_module, "native_bfloat16", lambda: True)
+    assert train_module.bf16_warning(DetectorSettings(**TINY), torch.device("cpu")) is None

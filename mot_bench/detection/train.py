@@ -51,6 +51,22 @@ def _stderr(message: str) -> None:
     tqdm.write(message, file=sys.stderr)
 
 
+def native_bfloat16() -> bool:
+    """Whether oneDNN runs bfloat16 natively on this CPU (AVX512-BF16 or AMX). Without it, bf16 autocast is
+    emulated: on an AVX2-only AMD EPYC a batch-16 step took 11.6 s in bf16 against 0.94 s in float32 (BENCHMARKS.md)."""
+    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
+def bf16_warning(s: DetectorSettings, device: torch.device) -> str | None:
+    """The line to print when the settings ask for bf16 on a CPU that can only emulate it (not switched silently:
+    float32 trains other weights)."""
+    if s.precision != "bf16" or device.type != "cpu" or native_bfloat16():
+        return None
+    return ("mot-bench: warning: this CPU has no native bfloat16 (AVX512-BF16 / AMX), so --precision bf16 (the "
+            "default) runs emulated, about 10x slower than --precision fp32 here; fp32 trains other weights than "
+            "the committed bf16 checkpoints")
+
+
 def batch_targets(dataset: Dataset, refs: list[D.FrameRef], frames: list[np.ndarray], indices: list[int],
                   s: DetectorSettings, epoch: int) -> tuple[torch.Tensor, BatchTargets]:
     """Images (B, 3, h, w), channels-last (oneDNN's fast layout for CPU convolutions), and their targets;
@@ -104,6 +120,9 @@ def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], v
     }
     val = Validation(dataset, list(validation), s.val_step) if validation else None
     device = resolve_device(s.device)
+    warning = bf16_warning(s, device)
+    if warning:
+        log(warning)
     history: list[dict[str, Any]] = []
     with deterministic(s.seed, s.threads, s.device):
         model = CenterNetSmall(s.width).to(device).to(memory_format=torch.channels_last)
