@@ -60,24 +60,21 @@ def _fmt_seconds(s: float) -> str:
     return f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s"
 
 
+def _find(data: dict, fullname_end: str) -> dict | None:
+    return next((b for b in data.get("benchmarks", []) if b["fullname"].endswith(fullname_end)), None)
+
+
 def _extra(data: dict, fullname_end: str) -> dict:
-    for bench in data.get("benchmarks", []):
-        if bench["fullname"].endswith(fullname_end):
-            return bench.get("extra_info", {})
-    return {}
-
-
-def _mean(data: dict, fullname_end: str) -> float | None:
-    for bench in data.get("benchmarks", []):
-        if bench["fullname"].endswith(fullname_end):
-            return float(bench["stats"]["mean"])
-    return None
+    bench = _find(data, fullname_end)
+    return {} if bench is None else bench.get("extra_info", {})
 
 
 def _ratio(data: dict, numerator: str, denominator: str) -> float | None:
-    """Mean time of one benchmark over another's, both of this run."""
-    top, bottom = _mean(data, numerator), _mean(data, denominator)
-    return None if top is None or not bottom else top / bottom
+    """Mean time of one benchmark over another's, only when both come from the same run (see :func:`merge`)."""
+    top, bottom = _find(data, numerator), _find(data, denominator)
+    if top is None or bottom is None or top.get("run", 0) != bottom.get("run", 0) or not bottom["stats"]["mean"]:
+        return None
+    return float(top["stats"]["mean"]) / float(bottom["stats"]["mean"])
 
 
 def _reported(label: str, values: list[tuple[str, float | None]]) -> str:
@@ -194,12 +191,12 @@ def merge(runs: list[dict]) -> dict:
     order = [b["fullname"] for b in runs[0].get("benchmarks", [])]
     by_name = {b["fullname"]: b for b in runs[0].get("benchmarks", [])}
     reruns = []
-    for run in runs[1:]:
+    for index, run in enumerate(runs[1:], start=1):
         names = [b["fullname"] for b in run.get("benchmarks", [])]
         for bench in run.get("benchmarks", []):
             if bench["fullname"] not in by_name:
                 order.append(bench["fullname"])
-            by_name[bench["fullname"]] = bench
+            by_name[bench["fullname"]] = {**bench, "run": index}  # _ratio pairs only rows of one run
         files = sorted({name.split("::")[0].split("/")[-1] for name in names})
         reruns.append({"datetime": run.get("datetime", ""), "files": files, "count": len(names)})
     merged["benchmarks"] = [by_name[name] for name in order]
@@ -240,7 +237,14 @@ def summarize(data: dict) -> str:
 def main(argv: list[str]) -> int:
     sources = [Path(a) for a in argv[1:] if a.endswith(".json")] or [Path("benchmarks/results.json")]
     dst = next((Path(a) for a in argv[1:] if not a.endswith(".json")), Path("BENCHMARKS.md"))
-    text = summarize(merge([json.loads(src.read_text()) for src in sources]))
+    runs = []
+    for src in sources:
+        try:
+            runs.append(json.loads(src.read_text()))
+        except (OSError, ValueError) as exc:
+            print(f"summarize.py: error: {src}: not a readable pytest-benchmark JSON file ({exc})", file=sys.stderr)
+            return 2
+    text = summarize(merge(runs))
     from mot_bench.io import write_text_atomic
 
     write_text_atomic(dst, text)

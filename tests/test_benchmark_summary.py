@@ -95,3 +95,24 @@ def test_a_file_rerun_alone_replaces_its_rows_and_the_header_says_so():
     text = summarize.summarize(merged)
     assert "The rows of `bench_detector.py` (1) were re-measured alone in another run (2026-12-22 01:05 UTC)" in text
     assert "2 threads 20 |" in text
+
+
+def test_a_ratio_is_never_taken_across_two_runs():
+    summarize = _module()
+    step = "benchmarks/bench_detector.py::test_training_step_batch16_256x384"
+    whole = {"benchmarks": [_bench(f"{step}[fp32]"), _bench(f"{step}[bf16]")]}
+    only_bf16 = {"benchmarks": [{**_bench(f"{step}[bf16]"), "stats": {"mean": 5.0, "median": 5.0, "rounds": 3}}]}
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in summarize.targets(summarize.merge([whole, only_bf16]))
+            if line.startswith("| ")}
+    assert "not measured in this run" in rows[
+        "detector training step, float32 time / bfloat16 autocast time (batch 16, 1 thread)"]
+    both = summarize.merge([whole, {"benchmarks": whole["benchmarks"]}])
+    assert "| 1 | - |" in [line for line in summarize.targets(both) if "float32 time" in line][0]
+
+
+def test_an_unreadable_results_file_is_one_line_and_writes_nothing(tmp_path, capsys):
+    summarize = _module()
+    out = tmp_path / "BENCHMARKS.md"
+    assert summarize.main(["summarize.py", str(tmp_path / "missing.json"), str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "missing.json" in err and not out.exists()

@@ -54,7 +54,10 @@ def _stderr(message: str) -> None:
 def native_bfloat16() -> bool:
     """Whether oneDNN runs bfloat16 natively on this CPU (AVX512-BF16 or AMX). Without it, bf16 autocast is
     emulated: on an AVX2-only AMD EPYC a batch-16 step took 11.6 s in bf16 against 0.94 s in float32 (BENCHMARKS.md)."""
-    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):  # a private probe: a build without it gets no warning, not a crash
+        return True
 
 
 def bf16_warning(s: DetectorSettings, device: torch.device) -> str | None:
