@@ -57,7 +57,7 @@ def test_single_file_json_matches_devkit(capsys, name: str) -> None:
     result = json.loads(out)
     _check_devkit(result, name)
     assert set(METRIC_KEYS) <= set(result) and "counts" not in result
-    assert result["metrics_version"] == "1"
+    assert result["metrics_version"] == "2"
     assert all(isinstance(result[k], int) and not isinstance(result[k], bool) for k in COUNT_KEYS)
     assert all(isinstance(result[k], float) and 0.0 <= result[k] <= 1.0 for k in RATIO_KEYS)
 
@@ -110,7 +110,7 @@ def test_table_output(tmp_path: Path, capsys) -> None:
     assert rows["TUD-Campus"][1:4] == ["52.6", "72.3", "55.8"]  # percentages, as the devkit prints them
     header = lines[0].split()
     assert rows["COMBINED"][header.index("GT")] == "1515" and rows["COMBINED"][header.index("IDSW")] == "14"
-    assert "metrics version 1" in out
+    assert "metrics version 2" in out
 
 
 def test_pets09_cem(capsys) -> None:

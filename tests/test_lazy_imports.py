@@ -62,12 +62,13 @@ def test_list_imports_no_heavy_module(kind: str | None) -> None:
 
 
 def test_eval_imports_only_what_scoring_needs() -> None:
-    """``mot-bench eval`` of a file: no environment (Gymnasium), no torch or OpenCV, and SciPy's assignment solver
-    without ``scipy.optimize`` (mot_bench.lsap); py-motmetrics (hence pandas) only because CLEAR counts with it."""
+    """``mot-bench eval`` of a file: no environment (Gymnasium), no torch or OpenCV, no py-motmetrics or pandas
+    (scoring is mot-bench's own, TrackEval's algorithm), and SciPy's assignment solver without ``scipy.optimize``
+    (mot_bench.lsap)."""
     names = imported_modules("eval", "--gt", str(MOTMETRICS_DATA / "gt.txt"), "--results",
                              str(MOTMETRICS_DATA / "test.txt"), full=True)
-    assert "motmetrics" in names  # it did score
-    assert not loaded(names, NOT_FOR_SCORING)
+    assert "mot_bench.metrics.clear" in names  # it did score
+    assert not loaded(names, (*NOT_FOR_SCORING, "motmetrics", "pandas"))
 
 
 def modules_at_exit(argv: list[str]) -> set[str]:
@@ -88,8 +89,8 @@ def test_an_iou_or_sort_run_imports_no_torch_and_no_scipy_optimize(tmp_path, tra
     without scipy.optimize (mot_bench.lsap)."""
     names = modules_at_exit(["run", "--tracker", tracker, "--dataset", "synthetic:tiny", "--quiet",
                              "--output", str(tmp_path / tracker)])
-    assert f"baselines.{tracker}" in names and "motmetrics" in names  # it tracked and it scored
-    assert not loaded(names, ("torch", "scipy.optimize", "matplotlib"))
+    assert f"baselines.{tracker}" in names and "mot_bench.metrics.clear" in names  # it tracked and it scored
+    assert not loaded(names, ("torch", "scipy.optimize", "matplotlib", "motmetrics", "pandas"))
 
 
 def test_import_mot_bench_does_not_import_gymnasium() -> None:

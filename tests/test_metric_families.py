@@ -139,7 +139,7 @@ def test_a_new_family_is_one_declaration() -> None:
         display_keys("nowhere")
 
 
-def test_importing_the_key_lists_does_not_load_motmetrics_or_scipy() -> None:
+def test_importing_the_key_lists_does_not_load_scipy() -> None:
     code = ("import sys, mot_bench.metrics.families, mot_bench.metrics.summary; "
             "print(sorted(m for m in ('motmetrics', 'pandas', 'scipy.optimize') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()

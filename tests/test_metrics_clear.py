@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import motmetrics as mm
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -13,8 +12,8 @@ from mot_bench.data.mot import read_mot_gt, read_mot_results
 from mot_bench.data.sequence import GroundTruth, Tracks
 from mot_bench.errors import ActionError
 from mot_bench.metrics import METRIC_KEYS, METRICS_VERSION, SequenceScorer, combine, evaluate_sequence
-from mot_bench.metrics.clear import distance_matrix
 from mot_bench.geometry import iou_matrix
+from motmetrics_reference import distance_matrix, motmetrics_values
 
 DATA = Path(__file__).resolve().parent / "data"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mot15"
@@ -46,36 +45,30 @@ def _real(name: str) -> tuple[GroundTruth, Tracks, int]:
 # --- agreement with py-motmetrics' own metric functions ----------------------------------------------------------
 
 @pytest.mark.parametrize("name", ["TUD-Campus", "TUD-Stadtmitte", "PETS09-S2L1"])
-def test_ratios_equal_motmetrics_own(name: str) -> None:
+def test_equals_motmetrics_on_the_devkit_files(name: str) -> None:
+    """On these real CEM results py-motmetrics' rules and TrackEval's (mot-bench's) give the same CLEAR and identity
+    values, except Frag on PETS09-S2L1 (docs/metrics-trackeval.md, rule 4): an independent cross-check."""
+    from test_trackeval_reference import prepared_frames
+
     gt, tr, _ = _real(name)
-    scorer = SequenceScorer(gt)
-    for frame in np.union1d(gt.frames, tr.frames):
-        rows = tr.rows(frame)
-        scorer.update(frame, tr.ids[rows], tr.boxes[rows])
-    ours = scorer.compute()
-    theirs = mm.metrics.create().compute(
-        scorer._clear.acc, metrics=["mota", "motp", "idf1", "idp", "idr", "precision", "recall"],
-        return_dataframe=False,
-    )
-    assert ours["MOTA"] == pytest.approx(theirs["mota"], abs=1e-12)
-    assert ours["MOTP"] == pytest.approx(1.0 - theirs["motp"], abs=1e-12)  # IoU, not distance
-    for mine, key in (("IDF1", "idf1"), ("IDP", "idp"), ("IDR", "idr"), ("Precision", "precision"),
-                      ("Recall", "recall")):
-        assert ours[mine] == pytest.approx(theirs[key], abs=1e-12), mine
-    assert ours["F1"] == pytest.approx(2 * theirs["precision"] * theirs["recall"]
-                                       / (theirs["precision"] + theirs["recall"]), abs=1e-12)
+    ours = evaluate_sequence(gt, tr)
+    theirs = motmetrics_values(prepared_frames(gt, tr))
+    for key in ("MOTA", "MOTP", "IDF1", "IDP", "IDR", "Precision", "Recall", "IDSW", "FP", "FN", "TP", "MT", "PT",
+                "ML", "GT", "IDTP", "IDFP", "IDFN"):
+        assert ours[key] == pytest.approx(theirs[key], abs=1e-12), key
+    assert ours["Frag"] - theirs["Frag"] == (2 if name == "PETS09-S2L1" else 0)
 
 
 def test_pets09_cem_values() -> None:
-    # py-motmetrics counts (MOTA, IDF1, counts) equal TrackEval 1.3.0's CLEAR/Identity on this pair, except
-    # Frag: TrackEval counts 39 fragmentations, py-motmetrics 37 (different definitions).
+    # TrackEval 1.3.0's CLEAR/Identity on this pair (tests/test_trackeval_reference.py runs it); py-motmetrics
+    # counts 37 fragmentations where TrackEval counts 39 (different definitions).
     gt, tr, _ = _real("PETS09-S2L1")
     r = evaluate_sequence(gt, tr)
     assert r["MOTA"] == pytest.approx(0.8288650580875782, abs=1e-12)
     assert r["MOTP"] == pytest.approx(0.7307347089581409, abs=1e-12)
     assert r["IDF1"] == pytest.approx(0.6661454261141517, abs=1e-12)
     assert (r["GT"], r["FN"], r["FP"], r["IDSW"], r["MT"], r["PT"], r["ML"], r["Frag"]) == (
-        4476, 367, 368, 31, 18, 1, 0, 37)
+        4476, 367, 368, 31, 18, 1, 0, 39)
 
 
 def test_distance_matrix_follows_motmetrics_rule() -> None:
@@ -191,7 +184,8 @@ def test_ignore_regions_remove_boxes_half_inside() -> None:
 def test_combine_equals_motmetrics_overall_and_devkit() -> None:
     results = [evaluate_sequence(*_real(n)[:2]) for n in ("TUD-Campus", "TUD-Stadtmitte")]
     c = combine(results)
-    # py-motmetrics' OVERALL row of test_motchallenge_files (tests/test_eval_cli.py pins the per-sequence rows).
+    # py-motmetrics' OVERALL row of test_motchallenge_files (tests/test_eval_cli.py pins the per-sequence rows);
+    # TrackEval's combine_sequences gives the same values on these two files.
     assert c["IDF1"] == pytest.approx(0.624296, abs=1e-6)
     assert c["MOTA"] == pytest.approx(0.555116, abs=1e-6)
     assert c["MOTP"] == pytest.approx(1 - 0.330177, abs=1e-6)
@@ -212,7 +206,7 @@ def test_combine_equals_motmetrics_overall_and_devkit() -> None:
 
 def test_output_keys_types_and_version() -> None:
     r = evaluate_sequence(*_real("TUD-Campus")[:2])
-    assert set(METRIC_KEYS) <= set(r) and r["metrics_version"] == METRICS_VERSION == "1"
+    assert set(METRIC_KEYS) <= set(r) and r["metrics_version"] == METRICS_VERSION == "2"
     assert all(isinstance(r[k], int) for k in COUNTS)
     assert all(isinstance(r[k], float) and 0.0 <= r[k] <= 1.0 for k in RATIOS)
 
@@ -254,7 +248,13 @@ def test_perfect_result_scores_one(rows) -> None:
     assume(rows)  # with no GT at all HOTA is 0 by TrackEval's convention (nothing to detect)
     r = evaluate_sequence(_gt(rows), _tracks(rows))
     assert r["MOTA"] == r["IDF1"] == r["HOTA"] == r["MOTP"] == 1.0
-    assert (r["FP"], r["FN"], r["IDSW"], r["Frag"]) == (0, 0, 0, 0)
+    assert (r["FP"], r["FN"], r["IDSW"]) == (0, 0, 0)
+    # TrackEval's Frag: an object absent from a frame where others are scored starts a new segment there.
+    frames = sorted({t for t, *_ in rows})
+    present = {(t, i) for t, i, *_ in rows}
+    segments = sum((t, i) in present and (k == 0 or (frames[k - 1], i) not in present)
+                   for i in {i for _, i, *_ in rows} for k, t in enumerate(frames))
+    assert r["Frag"] == segments - r["IDs"]
 
 
 @settings(max_examples=60, deadline=None)
@@ -301,29 +301,3 @@ def test_shift_beyond_iou_half_gives_zero_recall(rows, extra) -> None:
     gt = _gt(rows)
     assume(np.all(iou_matrix(gt.boxes, _tracks(shifted).boxes).max(axis=1, initial=0) < 0.5))
     assert evaluate_sequence(gt, _tracks(shifted))["Recall"] == 0.0
-
-
-@st.composite
-def _event_frames(draw):
-    """Random frames of GT ids, hypothesis ids and IoU, with objects coming and going (misses mid-track)."""
-    frames = []
-    for t in range(1, draw(st.integers(1, 12)) + 1):
-        gt = sorted(draw(st.sets(st.integers(1, 4), max_size=4)))
-        hyp = sorted(draw(st.sets(st.integers(10, 14), max_size=4)))
-        iou = np.array([[draw(st.sampled_from([0.0, 0.3, 0.6, 0.9])) for _ in hyp] for _ in gt]).reshape(len(gt), len(hyp))
-        frames.append((t, np.array(gt), np.array(hyp), iou))
-    return frames
-
-
-@settings(max_examples=80, deadline=None)
-@given(_event_frames())
-def test_fragmentations_equal_motmetrics_own_function(frames) -> None:
-    from mot_bench.metrics.clear import ClearAccumulator
-
-    ours = ClearAccumulator()
-    for t, gt, hyp, iou in frames:
-        ours.update(t, gt, hyp, iou)
-    expected = mm.metrics.create().compute(ours.acc, metrics=["num_fragmentations"], return_dataframe=False)
-    assert ours.counts()["frag"] == int(expected["num_fragmentations"])
-    ours.reset()
-    assert ours.counts()["frag"] == 0

@@ -8,16 +8,13 @@ results for TUD-Campus / TUD-Stadtmitte (``tests/data/motmetrics``) and PETS09-S
 (``../shared/data/mot15``; skipped without it), and hypothesis-generated random scenes (scored by TrackEval's
 metric classes on mot-bench's own preprocessed frames).
 
-What agrees to 1e-9 today (docs/metrics-trackeval.md has the measured differences and the sources):
-- everything on the devkit CEM files of TUD-Campus / TUD-Stadtmitte and on mot17_synth;
-- everywhere: HOTA and its sub-metrics, IDF1 / IDP / IDR / IDTP / IDFP / IDFN, GT and IDs (the preprocessing is
-  the same: :func:`test_preprocessing_equals_trackevals` checks it frame by frame).
-What does not: CLEAR counts on some files, because py-motmetrics (which counts mot-bench's CLEAR) and TrackEval
-apply different rules. Each rule has a minimal hand-made case below, and every comparison that differs today is
-``xfail(strict=True)`` naming its rule, so switching mot-bench's CLEAR to TrackEval's rules turns them into XPASS(strict)
-failures: then the marks go. :func:`clear_rules` models both rule sets (five switches); the tests check that it
-reproduces py-motmetrics and TrackEval exactly, on every file, hand-made case and random scene, so these five rules
-are the whole difference.
+Every key mot-bench publishes (CLEAR, identity, HOTA and their counts) equals TrackEval's to 1e-9 on every file, on
+combinations and on the random scenes (metrics version 2: mot-bench's CLEAR follows TrackEval's rules). The one
+documented exception is MOTA of a sequence without any GT box (``test_no_gt_mota_rule``). py-motmetrics, the
+independent cross-check (``tests/motmetrics_reference.py``), applies other CLEAR rules in four places; each has a
+minimal hand-made case below, and :func:`clear_rules` models both rule sets (five switches): the tests check that
+it reproduces TrackEval (hence mot-bench) and py-motmetrics exactly, on every file, hand-made case and random scene,
+so these rules are the whole difference between the two evaluators.
 
 TrackEval 1.3.0 runs on NumPy 2 as published (no removed NumPy alias is used: no shim is needed). It is installed
 with ``pip install --no-deps trackeval==1.3.0`` (the README's test command does it): its package metadata requires
@@ -43,6 +40,7 @@ from mot_bench.data.mot import read_mot_gt, read_mot_results, write_mot_results
 from mot_bench.data.sequence import GroundTruth, Tracks
 from mot_bench.metrics import combine, evaluate_sequence
 from mot_bench.metrics.preprocess import FramePreprocessor, PreparedFrame, frames_to_score
+from motmetrics_reference import motmetrics_values
 
 with contextlib.redirect_stdout(io.StringIO()):  # TrackEval prints a note on import (BURST needs pycocotools)
     trackeval = pytest.importorskip(
@@ -153,10 +151,11 @@ def trackeval_data(frames: Sequence[PreparedFrame]) -> dict[str, Any]:
 # --- the two CLEAR rule sets, as five switches --------------------------------------------------------------------
 
 MOTMETRICS_RULES = {"continue": "last", "assign": "cardinality", "mostly_tracked": ">=", "frag": "present",
-                    "no_gt_mota": "formula"}
+                    "no_gt_mota": "divide"}
 TRACKEVAL_RULES = {"continue": "previous", "assign": "sum", "mostly_tracked": ">", "frag": "steps",
                    "no_gt_mota": "zero"}
 CLEAR_COUNTS = ("TP", "FP", "FN", "IDSW", "MOTA", "MOTP", "MT", "PT", "ML", "Frag")
+MM_MATCHING = tuple(k for k in GROUPS["matching"] if k != "F1")  # the matching keys py-motmetrics reports
 
 
 def clear_rules(frames: Sequence[PreparedFrame], rules: dict[str, str]) -> dict[str, float]:
@@ -174,9 +173,10 @@ def clear_rules(frames: Sequence[PreparedFrame], rules: dict[str, str]) -> dict[
       ``steps`` (TrackEval): tracked segments - 1 per object, a segment starting wherever the object was not
       matched in the previous assignment step (absent objects are not matched; frames without an assignment step
       do not interrupt).
-    - ``no_gt_mota``: a sequence without a GT box. ``formula``: (TP - FP - IDSW) / max(1, GT) = -FP (mot-bench;
-      TrackEval's ``_compute_final_fields``, hence its value in a combination); ``zero``: TrackEval's
-      ``eval_sequence`` returns before computing MOTA, which stays 0.
+    - ``no_gt_mota``: a sequence without a GT box. ``zero``: TrackEval's ``eval_sequence`` returns before computing
+      MOTA, which stays 0 (mot-bench, like TrackEval's ``_compute_final_fields`` for a combination, gives
+      (TP - FP - IDSW) / max(1, GT) = -FP); ``divide`` (py-motmetrics): 1 - (FN + FP + IDSW) / 0, -inf (NaN
+      when there is no error either).
     IDSW (both): a match to another track than the object's last matched one.
     """
     last: dict[int, int] = {}
@@ -237,7 +237,12 @@ def clear_rules(frames: Sequence[PreparedFrame], rules: dict[str, str]) -> dict[
     pt = sum(r >= 0.2 for r in ratios) - mt
     if rules["frag"] == "steps":
         frag = sum(n - 1 for n in segments.values())
-    mota = 0.0 if tp + fn == 0 and rules["no_gt_mota"] == "zero" else (tp - fp - idsw) / max(1, tp + fn)
+    if tp + fn:
+        mota = (tp - fp - idsw) / (tp + fn)
+    elif rules["no_gt_mota"] == "zero":
+        mota = 0.0
+    else:
+        mota = -math.inf if fp + idsw else math.nan
     return {"TP": tp, "FP": fp, "FN": fn, "IDSW": idsw, "MOTA": mota,
             "MOTP": sum_iou / max(1, tp), "MT": mt, "PT": pt, "ML": len(present) - mt - pt, "Frag": frag}
 
@@ -280,18 +285,6 @@ def case_files(case: str, tmp_root: Path) -> tuple[Path, Path, str]:
     return root / "gt" / "gt.txt", _tracker_result(seq, result, str(tmp_root)), "MOT15"
 
 
-MATCHING = "continuation: py-motmetrics keeps each object's last matched track however long ago; TrackEval only " \
-           "the pair matched in the previous assignment step"
-FRAG = "Frag: TrackEval counts tracked segments - 1 over its assignment steps (an absent object ends a segment, " \
-       "a frame without tracker boxes does not); py-motmetrics counts tracked -> missed in frames the object is in"
-#: (case, group) -> the rule that makes it differ today (measured; docs/metrics-trackeval.md)
-DIFFERS = {
-    ("PETS09-S2L1/cem", "frag"): FRAG,
-    **{(f"TUD-Campus/{t}", g): MATCHING for t in ("iou", "sort", "bytetrack") for g in ("matching", "coverage", "frag")},
-    **{("TUD-Stadtmitte/iou", g): MATCHING for g in ("matching", "coverage", "frag")},
-    **{("TUD-Stadtmitte/bytetrack", g): MATCHING for g in ("matching", "frag")},
-    **{(f"PETS09-S2L1/{t}", g): MATCHING for t in ("iou", "sort", "bytetrack") for g in ("matching", "frag")},
-}
 CASES = ("TUD-Campus/cem", "TUD-Stadtmitte/cem", "PETS09-S2L1/cem", "mot17_synth/synth",
          *(f"{s}/{t}" for s in SEQUENCES for t in ("iou", "sort", "bytetrack")))
 
@@ -316,13 +309,12 @@ def scored(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], tuple[di
 def _params() -> Iterable[Any]:
     for case in CASES:
         for group in GROUPS:
-            rule = DIFFERS.get((case, group))
-            marks = [pytest.mark.xfail(strict=True, reason=f"differs today by the rule of {rule}")] if rule else []
-            yield pytest.param(case, group, marks=marks, id=f"{case}-{group}")
+            yield pytest.param(case, group, id=f"{case}-{group}")
 
 
 def assert_equal_keys(ours: dict, ref: dict, keys: Iterable[str], what: str) -> None:
-    bad = {k: (ours[k], ref[k]) for k in keys if not math.isclose(float(ours[k]), ref[k], rel_tol=0, abs_tol=1e-9)}
+    bad = {k: (ours[k], ref[k]) for k in keys if not math.isclose(float(ours[k]), ref[k], rel_tol=0, abs_tol=1e-9)
+           and not (math.isnan(float(ours[k])) and math.isnan(ref[k]))}
     assert not bad, f"{what}: mot-bench vs TrackEval {bad}"
 
 
@@ -337,7 +329,7 @@ def test_combined_equals_trackeval_combine_sequences(scored) -> None:
     cases = ["TUD-Campus/cem", "TUD-Stadtmitte/cem", "PETS09-S2L1/cem"]
     results = [scored(c) for c in cases]
     ref = trackeval_combined([raw for _, _, raw in results])
-    keys = [k for group, ks in GROUPS.items() if group != "frag" for k in ks]  # PETS09's Frag differs (FRAG)
+    keys = [k for ks in GROUPS.values() for k in ks]
     assert_equal_keys(combine([ours for ours, _, _ in results]), ref, keys, "MOT15 CEM combined")
 
 
@@ -362,13 +354,17 @@ def test_preprocessing_equals_trackevals(case: str, tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("case", CASES)
 def test_the_rules_model_both_evaluators(scored, case: str, tmp_path: Path) -> None:
-    """:func:`clear_rules` gives mot-bench's (py-motmetrics') CLEAR counts with py-motmetrics' rules and TrackEval's
-    with TrackEval's: the five rules are the whole difference on every file."""
+    """:func:`clear_rules` gives py-motmetrics' own CLEAR counts with py-motmetrics' rules and TrackEval's (hence
+    mot-bench's) with TrackEval's: the five rules are the whole difference on every file. py-motmetrics' identity
+    counts equal mot-bench's (the same definition)."""
     ours, ref, _ = scored(case)
     gt, res, _ = case_files(case, tmp_path)
     frames = prepared_frames(read_mot_gt(gt), read_mot_results(res))
-    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), ours, CLEAR_COUNTS, f"{case} model vs py-motmetrics")
+    mm_values = motmetrics_values(frames)
+    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), mm_values, CLEAR_COUNTS, f"{case} model vs py-motmetrics")
     assert_equal_keys(clear_rules(frames, TRACKEVAL_RULES), ref, CLEAR_COUNTS, f"{case} model vs TrackEval")
+    assert_equal_keys(mm_values, ours, ("IDF1", "IDP", "IDR", "IDTP", "IDFP", "IDFN", "GT", "IDs"),
+                      f"{case} py-motmetrics vs mot-bench")
 
 
 def test_benchmark_scene_equals_trackeval() -> None:
@@ -385,7 +381,8 @@ def test_benchmark_scene_equals_trackeval() -> None:
     ours, ref = _both(gt, tracks)
     assert_equal_keys(ours, ref, [k for keys in GROUPS.values() for k in keys], "bench_metrics scene")
     frames = prepared_frames(gt, tracks)
-    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), ours, CLEAR_COUNTS, "bench_metrics model vs py-motmetrics")
+    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), motmetrics_values(frames), CLEAR_COUNTS,
+                      "bench_metrics model vs py-motmetrics")
     assert_equal_keys(clear_rules(frames, TRACKEVAL_RULES), ref, CLEAR_COUNTS, "bench_metrics model vs TrackEval")
 
 
@@ -410,6 +407,13 @@ def _both(gt: GroundTruth, tracks: Tracks) -> tuple[dict, dict]:
     return evaluate_sequence(gt, tracks), _ours_names(trackeval_raw(trackeval_data(prepared_frames(gt, tracks))))
 
 
+def _three(gt: GroundTruth, tracks: Tracks) -> tuple[dict, dict, dict]:
+    """mot-bench's, TrackEval's and py-motmetrics' values; mot-bench's must equal TrackEval's on every key."""
+    ours, ref = _both(gt, tracks)
+    assert_equal_keys(ours, ref, [k for keys in GROUPS.values() for k in keys], "hand-made case")
+    return ours, ref, motmetrics_values(prepared_frames(gt, tracks))
+
+
 def _continuation_case() -> tuple[GroundTruth, Tracks]:
     # One object (10 x 10 box at the origin). Frame 1: track 1 on it. Frame 2: track 1 is elsewhere (a miss and a
     # false positive). Frame 3: track 1 is back at IoU 0.6, track 2 at IoU 0.9.
@@ -420,18 +424,13 @@ def _continuation_case() -> tuple[GroundTruth, Tracks]:
 
 def test_continuation_rule() -> None:
     """py-motmetrics continues the object's last match (track 1): no switch, MOTA 0, MOTP (1 + 0.6) / 2; TrackEval's
-    continuation bonus needs a match in the previous step, so it takes the best IoU (track 2): 1 IDSW, MOTA -1/3."""
-    ours, ref = _both(*_continuation_case())
-    assert (ours["IDSW"], ours["TP"], ours["FP"], ours["FN"]) == (0, 2, 2, 1)
-    assert ours["MOTA"] == pytest.approx(0.0, abs=1e-12) and ours["MOTP"] == pytest.approx(0.8, abs=1e-12)
-    assert (ref["IDSW"], ref["TP"], ref["FP"], ref["FN"]) == (1, 2, 2, 1)
-    assert ref["MOTA"] == pytest.approx(-1 / 3, abs=1e-12) and ref["MOTP"] == pytest.approx(0.95, abs=1e-12)
-
-
-@pytest.mark.xfail(strict=True, reason=f"differs today by the rule of {MATCHING}")
-def test_continuation_case_equals_trackeval() -> None:
-    ours, ref = _both(*_continuation_case())
-    assert_equal_keys(ours, ref, GROUPS["matching"], "continuation case")
+    (and mot-bench's) continuation bonus needs a match in the previous step, so it takes the best IoU (track 2):
+    1 IDSW, MOTA -1/3."""
+    ours, _, mm_values = _three(*_continuation_case())
+    assert (mm_values["IDSW"], mm_values["TP"], mm_values["FP"], mm_values["FN"]) == (0, 2, 2, 1)
+    assert mm_values["MOTA"] == pytest.approx(0.0, abs=1e-12) and mm_values["MOTP"] == pytest.approx(0.8, abs=1e-12)
+    assert (ours["IDSW"], ours["TP"], ours["FP"], ours["FN"]) == (1, 2, 2, 1)
+    assert ours["MOTA"] == pytest.approx(-1 / 3, abs=1e-12) and ours["MOTP"] == pytest.approx(0.95, abs=1e-12)
 
 
 def _assignment_case() -> tuple[GroundTruth, Tracks]:
@@ -444,19 +443,13 @@ def _assignment_case() -> tuple[GroundTruth, Tracks]:
 
 
 def test_assignment_rule() -> None:
-    """py-motmetrics matches as many pairs as it can (3 TP at IoU 7/13); TrackEval maximises the summed IoU (2 TP)."""
-    ours, ref = _both(*_assignment_case())
-    assert (ours["TP"], ours["FP"], ours["FN"]) == (3, 0, 0)
-    assert ours["MOTP"] == pytest.approx(7 / 13, abs=1e-12)
-    assert (ref["TP"], ref["FP"], ref["FN"]) == (2, 1, 1)
-    assert ref["MOTP"] == pytest.approx(1.0, abs=1e-12)
-
-
-@pytest.mark.xfail(strict=True, reason="differs today by the rule of assignment: py-motmetrics matches the most "
-                                       "pairs, TrackEval the largest summed IoU")
-def test_assignment_case_equals_trackeval() -> None:
-    ours, ref = _both(*_assignment_case())
-    assert_equal_keys(ours, ref, GROUPS["matching"], "assignment case")
+    """py-motmetrics matches as many pairs as it can (3 TP at IoU 7/13); TrackEval and mot-bench maximise the summed
+    IoU (2 TP)."""
+    ours, _, mm_values = _three(*_assignment_case())
+    assert (mm_values["TP"], mm_values["FP"], mm_values["FN"]) == (3, 0, 0)
+    assert mm_values["MOTP"] == pytest.approx(7 / 13, abs=1e-12)
+    assert (ours["TP"], ours["FP"], ours["FN"]) == (2, 1, 1)
+    assert ours["MOTP"] == pytest.approx(1.0, abs=1e-12)
 
 
 def _mostly_tracked_case() -> tuple[GroundTruth, Tracks]:
@@ -465,17 +458,11 @@ def _mostly_tracked_case() -> tuple[GroundTruth, Tracks]:
 
 
 def test_mostly_tracked_rule() -> None:
-    """At exactly 80 % tracked, py-motmetrics says MT (>= 0.8), TrackEval PT (MT needs > 0.8)."""
-    ours, ref = _both(*_mostly_tracked_case())
-    assert (ours["MT"], ours["PT"], ours["ML"]) == (1, 0, 0)
-    assert (ref["MT"], ref["PT"], ref["ML"]) == (0, 1, 0)
-    assert_equal_keys(ours, ref, GROUPS["matching"] + GROUPS["frag"], "mostly-tracked case")
-
-
-@pytest.mark.xfail(strict=True, reason="differs today by the rule of MT: py-motmetrics >= 0.8, TrackEval > 0.8")
-def test_mostly_tracked_case_equals_trackeval() -> None:
-    ours, ref = _both(*_mostly_tracked_case())
-    assert_equal_keys(ours, ref, GROUPS["coverage"], "mostly-tracked case")
+    """At exactly 80 % tracked, py-motmetrics says MT (>= 0.8), TrackEval and mot-bench PT (MT needs > 0.8)."""
+    ours, _, mm_values = _three(*_mostly_tracked_case())
+    assert (mm_values["MT"], mm_values["PT"], mm_values["ML"]) == (1, 0, 0)
+    assert (ours["MT"], ours["PT"], ours["ML"]) == (0, 1, 0)
+    assert_equal_keys(ours, mm_values, MM_MATCHING, "mostly-tracked case")
 
 
 def _frag_absent_case() -> tuple[GroundTruth, Tracks]:
@@ -491,20 +478,13 @@ def _frag_empty_frame_case() -> tuple[GroundTruth, Tracks]:
 
 
 def test_frag_rule() -> None:
-    """An absent object interrupts TrackEval's segment (Frag 1; py-motmetrics 0: nothing was missed); a frame where
-    the tracker reports nothing does not (TrackEval Frag 0; py-motmetrics 1: tracked, missed, tracked)."""
-    ours, ref = _both(*_frag_absent_case())
-    assert (ours["Frag"], ref["Frag"]) == (0, 1)
-    ours, ref = _both(*_frag_empty_frame_case())
-    assert (ours["Frag"], ref["Frag"]) == (1, 0)
-    assert_equal_keys(ours, ref, GROUPS["matching"], "empty-frame case")
-
-
-@pytest.mark.xfail(strict=True, reason=f"differs today by the rule of {FRAG}")
-@pytest.mark.parametrize("make", [_frag_absent_case, _frag_empty_frame_case], ids=["absent", "empty-frame"])
-def test_frag_cases_equal_trackeval(make: Callable[[], tuple[GroundTruth, Tracks]]) -> None:
-    ours, ref = _both(*make())
-    assert_equal_keys(ours, ref, GROUPS["frag"], "frag case")
+    """An absent object interrupts TrackEval's (mot-bench's) segment (Frag 1; py-motmetrics 0: nothing was missed);
+    a frame where the tracker reports nothing does not (Frag 0; py-motmetrics 1: tracked, missed, tracked)."""
+    ours, _, mm_values = _three(*_frag_absent_case())
+    assert (ours["Frag"], mm_values["Frag"]) == (1, 0)
+    ours, _, mm_values = _three(*_frag_empty_frame_case())
+    assert (ours["Frag"], mm_values["Frag"]) == (0, 1)
+    assert_equal_keys(ours, mm_values, MM_MATCHING, "empty-frame case")
 
 
 def _no_gt_case() -> tuple[GroundTruth, Tracks]:
@@ -514,26 +494,22 @@ def _no_gt_case() -> tuple[GroundTruth, Tracks]:
 
 def test_no_gt_mota_rule() -> None:
     """Without GT, mot-bench's MOTA is (TP - FP - IDSW) / max(1, GT) = -1 here (TrackEval's formula, and its value
-    for a combination); TrackEval's per-sequence ``eval_sequence`` returns early and leaves MOTA at 0."""
+    for a combination, so that one sequence and a combination use one formula); TrackEval's per-sequence
+    ``eval_sequence`` returns early and leaves MOTA at 0. The one key where mot-bench differs from TrackEval."""
     ours, ref = _both(*_no_gt_case())
     assert (ours["MOTA"], ref["MOTA"]) == (-1.0, 0.0)
-    assert (ours["FP"], ref["FP"]) == (1, 1)
-
-
-@pytest.mark.xfail(strict=True, reason="differs today by the rule of MOTA without GT: TrackEval's eval_sequence "
-                                       "returns before computing it (0); mot-bench applies the formula (-FP)")
-def test_no_gt_case_equals_trackeval() -> None:
-    ours, ref = _both(*_no_gt_case())
-    assert_equal_keys(ours, ref, GROUPS["matching"], "no-GT case")
+    assert_equal_keys(ours, ref, [k for keys in GROUPS.values() for k in keys if k != "MOTA"], "no-GT case")
+    assert trackeval_combined([trackeval_raw(trackeval_data(prepared_frames(*_no_gt_case())))])["MOTA"] == -1.0
 
 
 def test_the_rules_model_the_hand_made_cases() -> None:
     for make in (_continuation_case, _assignment_case, _mostly_tracked_case, _frag_absent_case, _frag_empty_frame_case,
                  _no_gt_case):
         gt, tracks = make()
-        ours, ref = _both(gt, tracks)
+        _, ref = _both(gt, tracks)
         frames = prepared_frames(gt, tracks)
-        assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), ours, CLEAR_COUNTS, f"{make.__name__} motmetrics")
+        assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), motmetrics_values(frames), CLEAR_COUNTS,
+                          f"{make.__name__} motmetrics")
         assert_equal_keys(clear_rules(frames, TRACKEVAL_RULES), ref, CLEAR_COUNTS, f"{make.__name__} TrackEval")
 
 
@@ -575,11 +551,45 @@ def scenes(draw: st.DrawFn) -> tuple[GroundTruth, Tracks]:
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenes())
 def test_random_scenes(scene: tuple[GroundTruth, Tracks]) -> None:
-    """On random scenes: HOTA and identity equal TrackEval's to 1e-9; CLEAR equals :func:`clear_rules` with
-    py-motmetrics' rules, and TrackEval's CLEAR equals it with TrackEval's."""
+    """On random scenes every key equals TrackEval's to 1e-9 (MOTA only where there is GT: test_no_gt_mota_rule);
+    py-motmetrics' CLEAR equals :func:`clear_rules` with py-motmetrics' rules, TrackEval's with TrackEval's."""
     gt, tracks = scene
     ours, ref = _both(gt, tracks)
-    assert_equal_keys(ours, ref, GROUPS["hota"] + GROUPS["identity"], "random scene")
+    keys = [k for ks in GROUPS.values() for k in ks if k != "MOTA" or ours["GT"]]
+    assert_equal_keys(ours, ref, keys, "random scene")
     frames = prepared_frames(gt, tracks)
-    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), ours, CLEAR_COUNTS, "model vs py-motmetrics")
+    assert_equal_keys(clear_rules(frames, MOTMETRICS_RULES), motmetrics_values(frames), CLEAR_COUNTS,
+                      "model vs py-motmetrics")
     assert_equal_keys(clear_rules(frames, TRACKEVAL_RULES), ref, CLEAR_COUNTS, "model vs TrackEval")
+
+
+@st.composite
+def _event_frames(draw: st.DrawFn) -> list[PreparedFrame]:
+    """Random frames of GT ids, tracker ids and IoU drawn from a few values (ties included: both sides solve the
+    same matrix with SciPy, so they break ties alike), objects coming and going, empty frames."""
+    frames = []
+    for t in range(1, draw(st.integers(1, 12)) + 1):
+        gt = np.array(sorted(draw(st.sets(st.integers(1, 4), max_size=4))), dtype=np.int64)
+        hyp = np.array(sorted(draw(st.sets(st.integers(10, 14), max_size=4))), dtype=np.int64)
+        iou = np.array([[draw(st.sampled_from([0.0, 0.3, 0.5, 0.6, 0.9])) for _ in hyp] for _ in gt]).reshape(
+            len(gt), len(hyp))
+        frames.append(PreparedFrame(t, gt, np.zeros((len(gt), 4)), hyp, np.zeros((len(hyp), 4)), iou, 0))
+    return frames
+
+
+@settings(max_examples=150, deadline=None)
+@given(_event_frames())
+def test_clear_accumulator_equals_trackeval_on_event_frames(frames: list[PreparedFrame]) -> None:
+    """The accumulator alone (no preprocessing) against TrackEval's CLEAR and Identity, with exact IoU ties and IoU
+    exactly 0.5 (CLEAR and Identity both count it)."""
+    from mot_bench.metrics.clear import FAMILY, ClearAccumulator
+
+    acc = ClearAccumulator()
+    per_frame = [acc.update(f) for f in frames]
+    ours = FAMILY.summarize(acc.counts())
+    ref = _ours_names(trackeval_raw(trackeval_data(frames)))
+    keys = [k for g in ("identity", "matching", "coverage", "frag") for k in GROUPS[g] if k != "MOTA" or ours["GT"]]
+    assert_equal_keys(ours, ref, keys, "event frames")
+    assert sum(e["idsw"] for e in per_frame) == ours["IDSW"] and sum(e["matches"] for e in per_frame) == ours["TP"]
+    acc.reset()
+    assert FAMILY.summarize(acc.counts())["TP"] == 0

@@ -6,23 +6,26 @@ Modules, one job each:
 - :mod:`~mot_bench.metrics.family`: the interface of a metric family (keys, accumulator ``update``, additive
   counts, ``combine``, ``summarize``); :mod:`~mot_bench.metrics.families`: the registry and every key / display
   list derived from it;
-- :mod:`~mot_bench.metrics.clear`: CLEAR MOT + identity counts through py-motmetrics' accumulator
-  (reached only through :mod:`~mot_bench.metrics.motmetrics_adapter`, version-pinned);
+- :mod:`~mot_bench.metrics.clear`: CLEAR MOT counts (TrackEval 1.3's algorithm, frame by frame);
+- :mod:`~mot_bench.metrics.identity`: IDF1 / IDP / IDR counts (TrackEval's global id assignment);
 - :mod:`~mot_bench.metrics.hota`: HOTA / DetA / AssA (TrackEval's algorithm);
 - :mod:`~mot_bench.metrics.openworld`: ReID-Acc, OOD-AUC-PR, UnknownAsKnown (trackers reporting identities);
 - :mod:`~mot_bench.metrics.summary`: the published key set derived from additive counts;
 - :mod:`~mot_bench.metrics.scorer`: ``SequenceScorer``, ``evaluate_sequence``, ``combine``;
 - :mod:`~mot_bench.metrics.ap`: detection AP@0.5, PASCAL VOC 2012 style.
 
-Names are imported lazily so that importing this package (e.g. for ``METRICS_VERSION``) does not pull in
-pandas and py-motmetrics.
+Names are imported lazily so that importing this package (e.g. for ``METRICS_VERSION``) loads no metric code.
+
+Version history: 1, CLEAR counted by py-motmetrics 1.4's ``MOTAccumulator``; 2, every key equal to TrackEval 1.3
+(CLEAR's continuation, assignment, MT and Frag rules changed; identity and HOTA values unchanged;
+docs/metrics-trackeval.md).
 """
 from __future__ import annotations
 
 from importlib import import_module
 from typing import Any
 
-METRICS_VERSION = "1"
+METRICS_VERSION = "2"
 
 _EXPORTS = {
     "FramePreprocessor": "preprocess",

@@ -1,136 +1,147 @@
-"""CLEAR MOT and identity (IDF1) counts through py-motmetrics' real ``MOTAccumulator``.
+"""CLEAR MOT (Bernardin & Stiefelhagen 2008) and identity counts exactly as TrackEval 1.3 computes them.
 
-We give the accumulator our own distance matrix (``1 - IoU``, NaN where IoU < 0.5, i.e. distance > 0.5,
-the rule of ``motmetrics.distances.iou_matrix(max_iou=0.5)``), because that motmetrics helper calls
-``np.asfarray``, which NumPy 2 removed. Nothing else used here needs a NumPy-1 shim.
+TrackEval is the MOTChallenge evaluator, the authority users compare with; it is not a dependency (its PyPI
+metadata pulls in opencv-python), so :class:`ClearAccumulator` follows its ``metrics/clear.py``
+(``CLEAR.eval_sequence``) step for step, frame by frame, because the environment's reward is each frame's
+counts. Per frame with GT and tracker boxes:
 
-Counts are read back from motmetrics (``MetricsHost.compute``) and ratios are derived from them in
-:mod:`mot_bench.metrics.summary`, so that one sequence and several combined use the same formulas.
+1. score = ``1000 * [pair matched in the previous assignment step] + IoU``, 0 where IoU < 0.5 - eps; the
+   Hungarian algorithm maximises it (so continuing a match beats any IoU, then summed IoU decides); an assigned
+   pair counts when its score > eps;
+2. a match is an ID switch when its GT id was last matched (any number of frames earlier) to another tracker id;
+3. a frame without GT boxes or without tracker boxes is not an assignment step: its boxes are FP or FN and the
+   previous step's matches carry over to the next one;
+4. MT: an id matched in > 80 % of its frames, PT >= 20 %, ML the rest; Frag: per id, tracked segments - 1, a
+   segment starting whenever an id is matched and was not matched in the previous assignment step.
 
-One count is not: fragmentations. motmetrics 1.4's ``num_fragmentations`` filters the whole event table once
-per ground-truth object (quadratic; 3 of the 15 s of an IOU run on the synthetic benchmark's fold 0, more than the
-tracker), so :class:`ClearAccumulator` counts the same thing, by the same definition (within an object's span
-from its first to its last non-MISS event, every change from not-MISS to MISS), while the events are fed.
-``tests/test_metrics_clear.py`` checks it equal to motmetrics' own function on random sequences.
+Identity counts (IDTP/IDFP/IDFN) come from :mod:`mot_bench.metrics.identity`. ``tests/test_trackeval_reference.py``
+checks every key equal to TrackEval's to 1e-9 on real and generated files, and keeps py-motmetrics as an
+independent cross-check: its rules differ in four places (docs/metrics-trackeval.md), which the tests pin.
 
-Everything py-motmetrics is reached through :mod:`mot_bench.metrics.motmetrics_adapter` (version-checked).
-:data:`FAMILY` is the CLEAR + identity metric family (:mod:`mot_bench.metrics.family`): its formulas are
-documented in :mod:`mot_bench.metrics.summary`.
+:data:`FAMILY` is the CLEAR + identity metric family (:mod:`mot_bench.metrics.family`); its formulas are
+TrackEval's ``_compute_final_fields`` (documented in :mod:`mot_bench.metrics.summary`).
 """
 from __future__ import annotations
 
-import math
+from collections import Counter
 from typing import Any, Mapping
 
 import numpy as np
 
+from mot_bench.lsap import linear_sum_assignment
 from mot_bench.metrics.family import Counts, MetricFamily, MetricKey
+from mot_bench.metrics.identity import IdentityAccumulator, identity_summary
 
-MAX_DISTANCE = 0.5  # IoU >= 0.5 <=> distance 1 - IoU <= 0.5
+CLEAR_THRESHOLD = 0.5  # TrackEval's CLEAR THRESHOLD: pairs with IoU < 0.5 - eps cannot match
+CONTINUATION_BONUS = 1000.0  # TrackEval's score for keeping the previous assignment step's pair
+MOSTLY_TRACKED = 0.8  # MT: matched in more than this share of the id's frames
+PARTIALLY_TRACKED = 0.2  # PT: at least this share (and not MT)
+_EPS = np.finfo(float).eps
 
-# motmetrics metric name -> our count name
-_COUNTS = {
-    "num_frames": "frames",
-    "num_detections": "matches",  # MATCH + SWITCH events (motmetrics' "detections")
-    "num_false_positives": "fp",
-    "num_misses": "fn",
-    "num_switches": "idsw",
-    "num_objects": "gt",
-    "num_predictions": "predictions",
-    "num_unique_objects": "gt_ids",
-    "mostly_tracked": "mt",
-    "partially_tracked": "pt",
-    "mostly_lost": "ml",
-    "idtp": "idtp",
-    "idfp": "idfp",
-    "idfn": "idfn",
-}
 COUNT_FIELDS = (
     "frames", "matches", "fp", "fn", "idsw", "gt", "predictions", "gt_ids",
     "mt", "pt", "ml", "frag", "idtp", "idfp", "idfn",
 )  # integer counts; plus the float ``sum_iou``
 
 
-def distance_matrix(iou: np.ndarray) -> np.ndarray:
-    """motmetrics distances from an IoU matrix: ``1 - IoU``, NaN (do not pair) beyond ``MAX_DISTANCE``."""
-    dist = 1.0 - np.asarray(iou, dtype=np.float64)
-    dist[dist > MAX_DISTANCE] = np.nan
-    return dist
-
-
 class ClearAccumulator:
-    """A ``MOTAccumulator`` fed frame by frame, reporting each frame's events as counts."""
+    """One sequence's CLEAR state, fed frame by frame (TrackEval's loop, see the module docstring)."""
 
     def __init__(self) -> None:
-        from mot_bench.metrics.motmetrics_adapter import EventLog
-
-        self.log = EventLog()
-        self._reset_fragmentation()
-
-    @property
-    def acc(self) -> Any:
-        """The underlying ``motmetrics.MOTAccumulator`` (for motmetrics' own functions, e.g. in tests)."""
-        return self.log.acc
+        self.identity = IdentityAccumulator()
+        self.reset()
 
     def reset(self) -> None:
-        self.log.reset()
-        self._reset_fragmentation()
-
-    def _reset_fragmentation(self) -> None:
-        self._frag = 0
-        self._tracked_once: set[Any] = set()  # objects with a non-MISS event so far
-        self._missing: set[Any] = set()  # of those, the ones whose latest event is a MISS
-
-    def _count_fragmentations(self, types: list[str], oids: list[Any]) -> None:
-        for kind, oid in zip(types, oids):
-            if kind in ("RAW", "FP"):
-                continue
-            if kind == "MISS":
-                if oid in self._tracked_once:
-                    self._missing.add(oid)
-            else:
-                if oid in self._missing:
-                    self._frag += 1
-                    self._missing.discard(oid)
-                self._tracked_once.add(oid)
+        self.identity.reset()
+        self._frames = 0
+        self._tp = self._fp = self._fn = self._idsw = self._predictions = 0
+        self._sum_iou = 0.0
+        self._last_match: dict[int, int] = {}  # GT id -> tracker id it was last matched to (ID switches)
+        self._step_match: dict[int, int] = {}  # GT id -> tracker id matched in the previous assignment step
+        self._frames_of: Counter[int] = Counter()  # GT id -> frames it is in
+        self._matched_of: Counter[int] = Counter()  # GT id -> frames it is matched in
+        self._segments: Counter[int] = Counter()  # GT id -> tracked segments
 
     def update(self, frame: Any, gt_ids: np.ndarray | None = None, track_ids: np.ndarray | None = None,
                iou: np.ndarray | None = None) -> dict[str, Any]:
         """Feed one frame, as a :class:`~mot_bench.metrics.preprocess.PreparedFrame` or as
-        ``(frame, gt_ids, track_ids, iou)``; returns that frame's ``matches``, ``fn``, ``fp``, ``idsw``, ``sum_iou``."""
+        ``(frame, gt_ids, track_ids, iou)``; returns that frame's ``matches``, ``fn``, ``fp``, ``idsw``,
+        ``sum_iou`` and the matched pairs' ids (``matched_gt``, ``matched_tracks``)."""
         if gt_ids is None:
-            return self._update(int(frame.frame), frame.gt_ids, frame.track_ids, frame.iou)
-        return self._update(int(frame), gt_ids, track_ids, iou)
+            gt_ids, track_ids, iou = frame.gt_ids, frame.track_ids, frame.iou
+        gt = np.asarray(gt_ids, dtype=np.int64).reshape(-1)
+        tracks = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        sim = np.asarray(iou, dtype=np.float64).reshape(len(gt), len(tracks))
+        return self._update(gt, tracks, sim)
 
-    def _update(self, frame: int, gt_ids: Any, track_ids: Any, iou: Any) -> dict[str, Any]:
-        """Feed one frame; returns that frame's ``matches``, ``fn``, ``fp``, ``idsw`` and ``sum_iou``."""
-        new, oids, dists = self.log.update(frame, np.asarray(gt_ids), np.asarray(track_ids), distance_matrix(iou))
-        self._count_fragmentations(new, oids)
-        matched = [d for t, d in zip(new, dists) if t in ("MATCH", "SWITCH")]
-        return {
-            "matches": len(matched),
-            "fn": new.count("MISS"),
-            "fp": new.count("FP"),
-            "idsw": new.count("SWITCH"),
-            "sum_iou": float(sum(1.0 - d for d in matched)),
-        }
+    def _update(self, gt: np.ndarray, tracks: np.ndarray, sim: np.ndarray) -> dict[str, Any]:
+        self._frames += 1
+        self._predictions += len(tracks)
+        self.identity.update(gt, tracks, sim)
+        gt_list = gt.tolist()
+        self._frames_of.update(gt_list)
+        if not len(gt) or not len(tracks):  # not an assignment step: the previous step's matches carry over
+            self._fp += len(tracks)
+            self._fn += len(gt)
+            return _frame_events(0, len(gt), len(tracks), 0, 0.0, gt[:0], tracks[:0])
+
+        step = self._step_match
+        previous = np.array([step.get(g, -1) for g in gt_list], dtype=np.int64)
+        had_previous = np.array([g in step for g in gt_list], dtype=bool)
+        score = sim + CONTINUATION_BONUS * ((tracks[None, :] == previous[:, None]) & had_previous[:, None])
+        score[sim < CLEAR_THRESHOLD - _EPS] = 0.0
+        rows, cols = linear_sum_assignment(-score)
+        matched = score[rows, cols] > _EPS
+        rows, cols = rows[matched], cols[matched]
+        matched_gt, matched_tracks = gt[rows], tracks[cols]
+
+        idsw = 0
+        last = self._last_match
+        new_step: dict[int, int] = {}
+        for g, t in zip(matched_gt.tolist(), matched_tracks.tolist()):
+            before = last.get(g)
+            if before is not None and before != t:
+                idsw += 1
+            last[g] = t
+            if g not in step:
+                self._segments[g] += 1
+            new_step[g] = t
+        self._step_match = new_step
+        self._matched_of.update(matched_gt.tolist())
+
+        n = len(rows)
+        sum_iou = float(sum(sim[rows, cols])) if n else 0.0  # NumPy scalars summed in match order, as TrackEval
+        self._tp += n
+        self._fn += len(gt) - n
+        self._fp += len(tracks) - n
+        self._idsw += idsw
+        self._sum_iou += sum_iou
+        return _frame_events(n, len(gt) - n, len(tracks) - n, idsw, sum_iou, matched_gt, matched_tracks)
 
     def counts(self) -> dict[str, Any]:
         """Totals of everything fed so far (ints, plus ``sum_iou``, the summed IoU of matches)."""
-        if self.log.is_empty():
-            out: dict[str, Any] = {name: 0 for name in [*_COUNTS.values(), "frag"]}
-            out["sum_iou"] = 0.0
-            return out
-        raw = self.log.compute(list(_COUNTS) + ["motp"])
-        out = {ours: int(raw[theirs]) for theirs, ours in _COUNTS.items()}
-        out["frag"] = self._frag
-        motp = float(raw["motp"])
-        out["sum_iou"] = 0.0 if out["matches"] == 0 or math.isnan(motp) else out["matches"] * (1.0 - motp)
+        mt = pt = 0
+        for g, n in self._frames_of.items():
+            share = self._matched_of.get(g, 0) / n
+            if share > MOSTLY_TRACKED:
+                mt += 1
+            elif share >= PARTIALLY_TRACKED:
+                pt += 1
+        out: dict[str, Any] = {
+            "frames": self._frames, "matches": self._tp, "fp": self._fp, "fn": self._fn, "idsw": self._idsw,
+            "gt": self._tp + self._fn, "predictions": self._predictions, "gt_ids": len(self._frames_of),
+            "mt": mt, "pt": pt, "ml": len(self._frames_of) - mt - pt,
+            "frag": sum(s - 1 for s in self._segments.values() if s > 0),
+        }
+        out.update(self.identity.counts())
+        out["sum_iou"] = self._sum_iou
         return out
 
 
-def _ratio(num: float, den: float) -> float:
-    return float(num) / max(1.0, float(den))
+def _frame_events(matches: int, fn: int, fp: int, idsw: int, sum_iou: float, matched_gt: np.ndarray,
+                  matched_tracks: np.ndarray) -> dict[str, Any]:
+    return {"matches": matches, "fn": fn, "fp": fp, "idsw": idsw, "sum_iou": sum_iou,
+            "matched_gt": matched_gt, "matched_tracks": matched_tracks}
 
 
 def _show(**positions: float) -> dict[str, float]:
@@ -182,29 +193,24 @@ class ClearFamily(MetricFamily):
         return out
 
     def summarize(self, counts: Mapping[str, Any]) -> dict[str, Any]:
-        gt, tp, fp = counts["gt"], counts["matches"], counts["fp"]
-        precision = _ratio(tp, tp + fp)
-        recall = _ratio(tp, gt)
-        f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
-        return {
-            # Without GT, TrackEval's (TP - FP - IDSW) / max(1, GT) = -(FP + IDSW), not 1 - (FP + IDSW).
-            "MOTA": 1.0 - (counts["fn"] + fp + counts["idsw"]) / gt if gt else float(-(fp + counts["idsw"])),
-            "MOTP": _ratio(counts["sum_iou"], tp),
-            "IDF1": _ratio(2 * counts["idtp"], gt + counts["predictions"]),
-            "IDP": _ratio(counts["idtp"], counts["idtp"] + counts["idfp"]),
-            "IDR": _ratio(counts["idtp"], counts["idtp"] + counts["idfn"]),
-            "Precision": precision,
-            "Recall": recall,
-            "F1": f1,
-            "IDSW": int(counts["idsw"]),
-            "FP": int(fp),
-            "FN": int(counts["fn"]),
+        tp, fp, fn, idsw = (int(counts[k]) for k in ("matches", "fp", "fn", "idsw"))
+        gt = tp + fn
+        return {  # TrackEval's _compute_final_fields, term for term
+            "MOTA": (tp - fp - idsw) / max(1.0, gt),
+            "MOTP": float(counts["sum_iou"]) / max(1.0, tp),
+            **identity_summary(counts),
+            "Precision": tp / max(1.0, tp + fp),
+            "Recall": tp / max(1.0, gt),
+            "F1": tp / max(1.0, tp + 0.5 * fn + 0.5 * fp),
+            "IDSW": idsw,
+            "FP": fp,
+            "FN": fn,
             "MT": int(counts["mt"]),
             "PT": int(counts["pt"]),
             "ML": int(counts["ml"]),
             "Frag": int(counts["frag"]),
-            "GT": int(gt),
-            "TP": int(tp),
+            "GT": int(counts["gt"]),
+            "TP": tp,
             "IDTP": int(counts["idtp"]),
             "IDFP": int(counts["idfp"]),
             "IDFN": int(counts["idfn"]),

@@ -3,8 +3,8 @@
 :data:`FAMILIES` lists the families in result order (CLEAR + identity, HOTA, open-world); each is a
 :class:`~mot_bench.metrics.family.MetricFamily` declared in its own module. Everything that names metric keys —
 the fixed key set, which keys are counts, what each table shows and in which order — is derived here, so that a
-new metric is its module plus one line below. Importing this module does not import py-motmetrics or SciPy
-(those load when a sequence is scored).
+new metric is its module plus one line below. Importing this module does not import SciPy (its assignment
+solver loads when a sequence is scored).
 
 For the integrator's display code: :func:`display_keys` (``"run"``, ``"leaderboard"``, ``"eval"``, ``"report"``,
 ``"report_folds"``, ``"report_bars"``), :data:`COUNT_KEYS` (integral values: formatted as integers, compared with

@@ -58,19 +58,19 @@ def matched_pairs(gt: GroundTruth, tracks: Tracks) -> tuple[np.ndarray, np.ndarr
 
     prep = FramePreprocessor(gt)
     acc = ClearAccumulator()
+    frames, gt_ids, track_ids = [], [], []
     for frame in frames_to_score(gt, tracks):
         rows = tracks.rows(int(frame))
         ids = tracks.ids[rows]
         order = np.argsort(ids, kind="stable")  # the scorer's canonical order, so the matches are its matches
-        prepared = prep(int(frame), ids[order], tracks.boxes[rows][order])
-        acc.update(int(frame), prepared.gt_ids, prepared.track_ids, prepared.iou)
-    events = acc.log.events()
-    if len(events) == 0:
+        events = acc.update(prep(int(frame), ids[order], tracks.boxes[rows][order]))
+        frames.append(np.full(len(events["matched_gt"]), int(frame), dtype=np.int64))
+        gt_ids.append(events["matched_gt"])
+        track_ids.append(events["matched_tracks"])
+    if not frames:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, empty
-    hit = events[events["Type"].isin(["MATCH", "SWITCH"])]
-    frames = hit.index.get_level_values("FrameId").to_numpy().astype(np.int64)
-    return frames, hit["OId"].to_numpy().astype(np.int64), hit["HId"].to_numpy().astype(np.int64)
+    return np.concatenate(frames), np.concatenate(gt_ids), np.concatenate(track_ids)
 
 
 def open_world_counts(

@@ -2,7 +2,7 @@
 
 :class:`SequenceScorer` is fed one frame at a time (the Gymnasium environment does this, and so does
 :func:`evaluate_sequence`): ``update`` preprocesses the frame (distractors, ignore regions, not-evaluated
-rows; :mod:`mot_bench.metrics.preprocess`), feeds py-motmetrics' accumulator and returns that frame's
+rows; :mod:`mot_bench.metrics.preprocess`), feeds every metric family's accumulator and returns that frame's
 counts; ``compute`` gives the full metric set for everything fed so far (HOTA needs the whole sequence:
 its global alignment is computed from every frame, so the per-frame data is kept until then).
 
@@ -70,8 +70,7 @@ class SequenceScorer:
         self._gt_fed = 0
 
     def accumulator(self, family: str) -> Any:
-        """The accumulator of one per-frame family of this sequence (e.g. ``"clear"``: its ``acc`` is
-        py-motmetrics' ``MOTAccumulator``, for motmetrics' own metric functions)."""
+        """The accumulator of one per-frame family of this sequence (e.g. ``"clear"``)."""
         return self._accumulators[family]
 
     @property
@@ -138,8 +137,8 @@ def combine(results: Iterable[Scored] | Mapping[str, Scored]) -> dict[str, Any]:
     """One combined row over several sequences: their counts summed, then the metrics re-derived.
 
     Takes scorers or result dicts from :func:`evaluate_sequence` / :meth:`SequenceScorer.compute`
-    (a mapping name -> either is accepted too). CLEAR/identity counts are summed, as py-motmetrics'
-    OVERALL row does; HOTA sums its per-alpha TP/FN/FP and TP-weighted association sums, as TrackEval's
+    (a mapping name -> either is accepted too). CLEAR/identity counts are summed, as TrackEval's
+    ``combine_sequences`` does; HOTA sums its per-alpha TP/FN/FP and TP-weighted association sums, as TrackEval's
     ``combine_sequences`` does.
     """
     items = results.values() if isinstance(results, Mapping) and "counts" not in results else results

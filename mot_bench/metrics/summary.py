@@ -3,16 +3,17 @@
 Every result dict carries its raw counts under ``"counts"``; ratios are always re-derived from counts, so
 a single sequence and a combination of sequences use one set of formulas:
 
-- MOTA = 1 - (FN + FP + IDSW) / GT (it can be negative; the only ratio not bounded below by 0; with no GT
-  box at all it is -(FP + IDSW), TrackEval's value of (TP - FP - IDSW) / max(1, GT));
+- MOTA = (TP - FP - IDSW) / max(1, GT) = 1 - (FN + FP + IDSW) / GT (it can be negative; the only ratio not
+  bounded below by 0; with no GT box at all it is -(FP + IDSW));
 - MOTP = mean IoU of matched pairs (higher is better; py-motmetrics' distance MOTP is 1 - this);
-- Precision = TP / (TP + FP), Recall = TP / GT, F1 = 2 P R / (P + R) (TP = matches incl. ID switches);
-- IDP = IDTP / (IDTP + IDFP), IDR = IDTP / (IDTP + IDFN), IDF1 = 2 IDTP / (GT + predictions);
+- Precision = TP / (TP + FP), Recall = TP / GT, F1 = TP / (TP + FN / 2 + FP / 2) = 2 P R / (P + R)
+  (TP = matches incl. ID switches);
+- IDP = IDTP / (IDTP + IDFP), IDR = IDTP / (IDTP + IDFN), IDF1 = IDTP / (IDTP + IDFP / 2 + IDFN / 2);
 - HOTA, DetA, AssA (+ DetRe, DetPr, AssRe, AssPr, LocA): TrackEval's, averaged over alpha.
 
-A zero denominator gives 0 (TrackEval's ``max(1, denominator)`` convention), so every value is finite.
-Combining sums the counts, which equals py-motmetrics' "OVERALL" row for CLEAR/identity metrics and
-TrackEval's ``combine_sequences`` for HOTA (TP/FN/FP summed, association scores weighted by TP).
+Every formula is TrackEval 1.3's (``_compute_final_fields``). A zero denominator gives 0 (TrackEval's
+``max(1, denominator)`` convention), so every value is finite. Combining sums the counts, which is TrackEval's
+``combine_sequences`` (CLEAR/identity counts summed; HOTA's TP/FN/FP summed, association scores weighted by TP).
 
 The formulas live in the metric families (:mod:`mot_bench.metrics.clear`, :mod:`~mot_bench.metrics.hota`,
 :mod:`~mot_bench.metrics.openworld`); the key lists here are derived from them (:mod:`mot_bench.metrics.families`).

@@ -93,7 +93,7 @@ def library_versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {"python": platform.python_version()}
-    for dist in ("numpy", "scipy", "gymnasium", "motmetrics", "opencv-contrib-python-headless", "torch"):
+    for dist in ("numpy", "scipy", "gymnasium", "opencv-contrib-python-headless", "torch"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
