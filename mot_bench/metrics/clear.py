@@ -86,13 +86,19 @@ class ClearAccumulator:
             return _frame_events(0, len(gt), len(tracks), 0, 0.0, gt[:0], tracks[:0])
 
         step = self._step_match
-        previous = np.array([step.get(g, -1) for g in gt_list], dtype=np.int64)
-        had_previous = np.array([g in step for g in gt_list], dtype=bool)
-        score = sim + CONTINUATION_BONUS * ((tracks[None, :] == previous[:, None]) & had_previous[:, None])
-        score[sim < CLEAR_THRESHOLD - _EPS] = 0.0
-        rows, cols = linear_sum_assignment(-score)
-        matched = score[rows, cols] > _EPS
-        rows, cols = rows[matched], cols[matched]
+        candidate = sim >= CLEAR_THRESHOLD - _EPS
+        if candidate.sum(axis=0).max() <= 1 and candidate.sum(axis=1).max() <= 1:
+            # No box has two candidates: every candidate pair (score > eps) is in the only optimal assignment,
+            # so the Hungarian step would return exactly these, rows ascending as SciPy returns them.
+            rows, cols = np.nonzero(candidate)
+        else:
+            previous = np.array([step.get(g, -1) for g in gt_list], dtype=np.int64)
+            had_previous = np.array([g in step for g in gt_list], dtype=bool)
+            score = sim + CONTINUATION_BONUS * ((tracks[None, :] == previous[:, None]) & had_previous[:, None])
+            score[~candidate] = 0.0
+            rows, cols = linear_sum_assignment(-score)
+            matched = score[rows, cols] > _EPS
+            rows, cols = rows[matched], cols[matched]
         matched_gt, matched_tracks = gt[rows], tracks[cols]
 
         idsw = 0
