@@ -51,6 +51,29 @@ def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     return np.minimum(out, 1.0, out=out)
 
 
+def iou_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
+    """IoU of ``a[k]`` with ``b[k]`` for each row k of two (K, 4) arrays: the operations of :func:`iou_matrix` in the
+    same order, element by element, so ``iou_pairs(a[i], b[j]) == iou_matrix(a, b)[i, j]`` bit for bit. Scoring a
+    whole sequence gathers every frame's (GT, track) pairs and calls this once instead of once per frame."""
+    a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
+    ax1, ay1, bx1, by1 = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    ax2, ay2 = ax1 + a[:, 2], ay1 + a[:, 3]
+    bx2, by2 = bx1 + b[:, 2], by1 + b[:, 3]
+    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
+    np.maximum(iw, 0.0, out=iw)
+    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
+    np.maximum(ih, 0.0, out=ih)
+    inter = iw * ih
+    area_a = (ax2 - ax1) * (ay2 - ay1)
+    area_b = (bx2 - bx1) * (by2 - by1)
+    union = area_a + area_b - inter
+    valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
+    out = np.zeros_like(inter)
+    np.divide(inter, union, out=out, where=valid)
+    return np.minimum(out, 1.0, out=out)
+
+
 def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     """Fraction of each box of ``a`` covered by each box of ``b`` (intersection over area of ``a``), (N, M).
 

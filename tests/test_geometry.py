@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mot_bench.geometry import ioa_matrix, iou_matrix
+from mot_bench.geometry import ioa_matrix, iou_matrix, iou_pairs
 
 
 def _scalar_iou(a, b) -> float:
@@ -83,3 +83,18 @@ def test_plain_python_iou_equals_iou_matrix_bit_for_bit(a: list, b: list) -> Non
         got = np.array(iou_lists(box_corners(x), box_corners(y)))
         np.testing.assert_array_equal(got, iou_matrix(np.array(x), np.array(y)))
     assert box_corners([[0.0, 0.0, float("inf"), 1.0]]) is None and box_corners([[float("nan"), 0, 1, 1]]) is None
+
+
+_any_size = st.floats(-5.0, 1e4, allow_nan=False, allow_infinity=False)  # degenerate and negative sizes too
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_coord, _coord, _any_size, _any_size), min_size=1, max_size=6),
+       st.lists(st.tuples(_coord, _coord, _any_size, _any_size), min_size=1, max_size=6))
+def test_iou_pairs_equals_iou_matrix_bit_for_bit(a: list, b: list) -> None:
+    """The sequence scorer's one-call IoU gives exactly the per-frame matrix's values (same operations)."""
+    a_arr, b_arr = np.array(a, dtype=float), np.array(b, dtype=float)
+    i, j = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
+    pairs = iou_pairs(a_arr[i.ravel()], b_arr[j.ravel()]).reshape(len(a), len(b))
+    assert np.array_equal(pairs, iou_matrix(a_arr, b_arr))
+    assert iou_pairs(np.zeros((0, 4)), np.zeros((0, 4))).shape == (0,)

@@ -211,6 +211,74 @@ def test_output_keys_types_and_version() -> None:
     assert all(isinstance(r[k], float) and 0.0 <= r[k] <= 1.0 for k in RATIOS)
 
 
+# --- the whole-result path (evaluate_sequence) equals the per-frame path (the environment's) ---------------------
+
+def _per_frame(gt: GroundTruth, tracks: Tracks) -> dict:
+    scorer = SequenceScorer(gt)
+    for frame in np.union1d(np.unique(gt.frames), np.unique(tracks.frames)):
+        rows = tracks.rows(int(frame))
+        scorer.update(int(frame), tracks.ids[rows], tracks.boxes[rows])
+    return scorer.compute()
+
+
+@st.composite
+def _scene_with_roles(draw):
+    """GT with not-evaluated rows, distractors and ignore regions (or none of them), and a noisy echo of it."""
+    rows, evaluated, distractor = [], [], []
+    for t in range(1, draw(st.integers(1, 6)) + 1):
+        for i in draw(st.sets(st.integers(1, 6), max_size=6)):
+            rows.append((t, i, draw(st.floats(0, 200)), draw(st.floats(0, 100)), draw(st.floats(5, 40)),
+                         draw(st.floats(5, 60))))
+    roles = draw(st.booleans())
+    for _ in rows:
+        kind = draw(st.sampled_from(["eval", "eval", "ignored", "distractor"])) if roles else "eval"
+        evaluated.append(kind == "eval")
+        distractor.append(kind == "distractor")
+    regions = [[1, 0, 0, 60, 60], [3, 100, 20, 50, 50]] if roles and draw(st.booleans()) else None
+    gt = _gt(rows, evaluated=evaluated, distractor=distractor, ignore_regions=regions) if rows else _gt(rows)
+    tr = []
+    for t, i, x, y, w, h in rows:
+        if draw(st.booleans()):
+            tr.append((t, 10 + (i + draw(st.integers(0, 1))) % 7, x + draw(st.floats(-8, 8)), y, w, h))
+    seen, unique = set(), []
+    for r in tr:
+        if (r[0], r[1]) not in seen:
+            seen.add((r[0], r[1]))
+            unique.append(r)
+    unique.append((draw(st.integers(1, 8)), 99, 150.0, 50.0, 20.0, 40.0))  # sometimes a frame without GT
+    return gt, _tracks(draw(st.permutations(unique)))
+
+
+@settings(max_examples=80, deadline=None)
+@given(_scene_with_roles())
+def test_whole_result_path_equals_per_frame_path(scene) -> None:
+    """evaluate_sequence (one IoU call for the sequence) gives exactly what feeding update() frame by frame gives."""
+    gt, tracks = scene
+    whole, per_frame = evaluate_sequence(gt, tracks), _per_frame(gt, tracks)
+    assert whole == per_frame
+
+
+@pytest.mark.parametrize(("rows", "message"), [
+    ([(1, 1, 0, 0, 10, 10), (2, 1, 0, 0, np.nan, 10)], "frame 2: boxes contain NaN or infinity"),
+    ([(1, 1, 0, 0, 10, 10), (3, 4, 0, 0, 10, 10), (3, 4, 5, 0, 10, 10)], "frame 3: duplicate track id 4"),
+])
+def test_whole_result_path_names_the_bad_frame(rows, message: str) -> None:
+    gt = _gt([(f, 1, 0, 0, 10, 10) for f in (1, 2, 3)])
+    with pytest.raises(ActionError, match=message):
+        evaluate_sequence(gt, _tracks(rows))
+
+
+def test_feed_tracks_needs_a_fresh_scorer() -> None:
+    gt = _gt([(1, 1, 0, 0, 10, 10)])
+    scorer = SequenceScorer(gt)
+    scorer.update(1, [1], [[0, 0, 10, 10.0]])
+    with pytest.raises(ValueError, match="reset"):
+        scorer.feed_tracks(_tracks([(1, 1, 0, 0, 10, 10)]))
+    scorer.reset()
+    scorer.feed_tracks(_tracks([(1, 1, 0, 0, 10, 10)]))
+    assert scorer.compute()["MOTA"] == 1.0
+
+
 # --- properties ----------------------------------------------------------------------------------------------------
 
 @st.composite

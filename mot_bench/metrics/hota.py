@@ -111,17 +111,14 @@ def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> 
 
     # Pass 1: soft potential matches and detection counts per id.
     potential = np.zeros((n_gt, n_tr))
-    gt_count = np.zeros((n_gt, 1))
-    tr_count = np.zeros((1, n_tr))
+    gt_count = np.bincount(np.concatenate(gt_ids), minlength=n_gt).astype(np.float64)[:, None]
+    tr_count = np.bincount(np.concatenate(tr_ids), minlength=n_tr).astype(np.float64)[None, :]
     for g, t, s in zip(gt_ids, tr_ids, sims):
         if len(g) and len(t):
             denom = s.sum(0)[None, :] + s.sum(1)[:, None] - s
             sim_iou = np.zeros_like(s)
-            mask = denom > _EPS
-            sim_iou[mask] = s[mask] / denom[mask]
+            np.divide(s, denom, out=sim_iou, where=denom > _EPS)
             potential[g[:, None], t[None, :]] += sim_iou
-        np.add.at(gt_count[:, 0], g, 1)
-        np.add.at(tr_count[0], t, 1)
     alignment = potential / (gt_count + tr_count - potential)
 
     # Pass 2: per-frame optimal matching; a pair passing alpha_k passes every smaller alpha too, so
@@ -133,26 +130,25 @@ def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> 
     match_k: list[np.ndarray] = []
     for g, t, s in zip(gt_ids, tr_ids, sims):
         if len(g) == 0 or len(t) == 0:
-            res.fn += len(g)
-            res.fp += len(t)
             continue
         rows, cols = linear_sum_assignment(-(alignment[g[:, None], t[None, :]] * s))
         matched_sim = s[rows, cols]
         passes = matched_sim[None, :] >= thresholds[:, None]  # (alpha, match)
-        n_match = passes.sum(axis=1)
-        res.tp += n_match
-        res.fn += len(g) - n_match
-        res.fp += len(t) - n_match
-        res.loc += (passes * matched_sim[None, :]).sum(axis=1)
+        res.loc += (passes * matched_sim[None, :]).sum(axis=1)  # per frame, in this order: float sums
         match_g.append(g[rows])
         match_t.append(t[cols])
         match_k.append(passes.sum(axis=0))
 
+    # TP per alpha: the matches passing it (integer counts, so summing them at once is exact); FN / FP the rest.
+    k_all = np.concatenate(match_k) if match_k else np.zeros(0, dtype=np.int64)
+    res.tp += np.bincount(k_all, minlength=n_alpha + 1)[::-1].cumsum()[::-1][1:]
+    res.fn += num_gt - res.tp
+    res.fp += num_tr - res.tp
     if not match_g:
         return res
     # Sparse per-pair counts: hist[p, k] = matches of pair p that passed exactly k thresholds;
     # m[p, a] = matches of pair p counted at alpha a (those passing more than a thresholds).
-    g_all, t_all, k_all = np.concatenate(match_g), np.concatenate(match_t), np.concatenate(match_k)
+    g_all, t_all = np.concatenate(match_g), np.concatenate(match_t)
     keys, inverse = np.unique(g_all * n_tr + t_all, return_inverse=True)
     hist = np.zeros((len(keys), n_alpha + 1))
     np.add.at(hist, (inverse, k_all), 1)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mot_bench.data.sequence import GroundTruth, Tracks, group_rows_by_frame
-from mot_bench.geometry import ioa_matrix, iou_matrix
+from mot_bench.geometry import ioa_matrix, iou_matrix, iou_pairs
 from mot_bench.lsap import linear_sum_assignment
 
 DISTRACTOR_IOU = 0.5  # TrackEval: matching_scores < 0.5 - eps are zeroed before the assignment
@@ -52,6 +52,7 @@ class FramePreprocessor:
         regions = gt.ignore_regions
         self._regions = regions
         self._region_rows = group_rows_by_frame(regions[:, 0].astype(np.int64)) if len(regions) else {}
+        self._plain = bool(gt.evaluated.all() and not gt.distractor.any() and not len(regions))
 
     def regions(self, frame: int) -> np.ndarray:
         """The (K, 4) ignore-region boxes of ``frame``."""
@@ -61,11 +62,50 @@ class FramePreprocessor:
         return self._regions[rows, 1:5]
 
     def __call__(self, frame: int, track_ids: np.ndarray, track_boxes: np.ndarray) -> PreparedFrame:
-        gt = self.gt
-        rows = gt.rows(frame)
+        rows = self.gt.rows(frame)
         ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
         boxes = np.asarray(track_boxes, dtype=np.float64).reshape(-1, 4)
-        all_iou = iou_matrix(gt.boxes[rows], boxes)
+        gt_boxes = self.gt.boxes[rows]
+        return self._prepare(int(frame), rows, gt_boxes, ids, boxes, iou_matrix(gt_boxes, boxes))
+
+    def sequence(self, tracks: Tracks) -> list[PreparedFrame]:
+        """Every frame of GT ∪ ``tracks`` (:func:`frames_to_score`), each as ``self(frame, ids, boxes)`` gives it
+        with the frame's tracker rows in id order (the scorer's order). The IoU of every frame's (GT, track) pairs
+        is computed in one vectorised call (:func:`~mot_bench.geometry.iou_pairs`: the same arithmetic, element by
+        element, so the values are bit for bit those of the per-frame call)."""
+        gt = self.gt
+        frames = frames_to_score(gt, tracks)
+        g_order = np.argsort(gt.frames, kind="stable")  # rows by frame, file order within a frame
+        t_order = np.lexsort((tracks.ids, tracks.frames))  # rows by frame, then id
+        g_frames, t_frames = gt.frames[g_order], tracks.frames[t_order]
+        g_lo, g_hi = np.searchsorted(g_frames, frames, "left"), np.searchsorted(g_frames, frames, "right")
+        t_lo, t_hi = np.searchsorted(t_frames, frames, "left"), np.searchsorted(t_frames, frames, "right")
+        n_gt, n_tr = g_hi - g_lo, t_hi - t_lo
+        sizes = n_gt * n_tr
+        # pair p of frame k: GT row g_lo[k] + p // n_tr[k], track row t_lo[k] + p % n_tr[k] (row-major per frame)
+        starts = np.cumsum(sizes) - sizes
+        frame_of = np.repeat(np.arange(len(frames)), sizes)
+        local = np.arange(int(sizes.sum())) - starts[frame_of]
+        cols = n_tr[frame_of]
+        g_pos = g_lo[frame_of] + local // np.maximum(cols, 1)
+        t_pos = t_lo[frame_of] + local % np.maximum(cols, 1)
+        ious = iou_pairs(gt.boxes[g_order[g_pos]], tracks.boxes[t_order[t_pos]])
+        t_ids, t_boxes = tracks.ids[t_order], tracks.boxes[t_order]
+        out = []
+        for k, frame in enumerate(frames.tolist()):
+            rows = g_order[g_lo[k]:g_hi[k]]
+            iou = ious[starts[k]:starts[k] + sizes[k]].reshape(n_gt[k], n_tr[k])
+            out.append(self._prepare(frame, rows, gt.boxes[rows], t_ids[t_lo[k]:t_hi[k]], t_boxes[t_lo[k]:t_hi[k]],
+                                     iou))
+        return out
+
+    def _prepare(self, frame: int, rows: np.ndarray, gt_boxes: np.ndarray, ids: np.ndarray, boxes: np.ndarray,
+                 all_iou: np.ndarray) -> PreparedFrame:
+        """The rules above applied to one frame: GT ``rows``, tracker ``ids``/``boxes`` and their IoU."""
+        gt = self.gt
+        if self._plain:  # every row evaluated, no distractor, no ignore region: nothing to remove or drop
+            return PreparedFrame(frame=frame, gt_ids=gt.ids[rows], gt_boxes=gt_boxes, track_ids=ids,
+                                 track_boxes=boxes, iou=all_iou, removed=0)
         keep = np.ones(len(ids), dtype=bool)
 
         distractor = gt.distractor[rows]
@@ -85,7 +125,7 @@ class FramePreprocessor:
         return PreparedFrame(
             frame=int(frame),
             gt_ids=gt.ids[rows][evaluated],
-            gt_boxes=gt.boxes[rows][evaluated],
+            gt_boxes=gt_boxes[evaluated],
             track_ids=ids[keep],
             track_boxes=boxes[keep],
             iou=all_iou[evaluated][:, keep],

@@ -20,7 +20,7 @@ from mot_bench.data.sequence import GroundTruth, Tracks
 from mot_bench.envs.actions import check_frame_tracks
 from mot_bench.metrics.clear import FAMILY as CLEAR
 from mot_bench.metrics.families import FAMILIES
-from mot_bench.metrics.preprocess import FramePreprocessor, frames_to_score
+from mot_bench.metrics.preprocess import FramePreprocessor, PreparedFrame, frames_to_score
 from mot_bench.metrics.summary import add_counts, summarize
 
 
@@ -94,16 +94,31 @@ class SequenceScorer:
             raise ValueError(f"frame {int(skipped[0])} has GT and was not fed before frame {frame}")
         ids, boxes = check_frame_tracks(frame, track_ids, track_boxes)
         order = np.argsort(ids, kind="stable")  # canonical order: results never depend on row order
-        ids, boxes = ids[order], boxes[order]
-        prepared = self._prep(frame, ids, boxes)
+        return self._feed(self._prep(frame, ids[order], boxes[order]))
+
+    def _feed(self, prepared: PreparedFrame) -> FrameCounts:
         fed = {name: acc.update(prepared) for name, acc in self._accumulators.items()}
         events = fed[CLEAR.name]  # the frame's CLEAR events: the environment's reward
-        self._last_frame = frame
+        self._last_frame = prepared.frame
         self._gt_fed += len(prepared.gt_ids)
         return FrameCounts(
-            frame=frame, gt=len(prepared.gt_ids), matches=events["matches"], fn=events["fn"],
+            frame=prepared.frame, gt=len(prepared.gt_ids), matches=events["matches"], fn=events["fn"],
             fp=events["fp"], idsw=events["idsw"], removed=prepared.removed,
         )
+
+    def feed_tracks(self, tracks: Tracks) -> None:
+        """Score a whole result at once (into a fresh or reset scorer): the frames and values ``update`` would give
+        for every frame of GT ∪ tracks in order, with the IoU of all frames computed in one call. A result the
+        per-frame checks would refuse goes through ``update`` frame by frame, so the error names its frame."""
+        if self._last_frame is not None:
+            raise ValueError("feed_tracks() scores a whole result: reset() the scorer first")
+        if not _plainly_valid(tracks):
+            for frame in frames_to_score(self.gt, tracks):
+                rows = tracks.rows(int(frame))
+                self.update(int(frame), tracks.ids[rows], tracks.boxes[rows])
+            return
+        for prepared in self._prep.sequence(tracks):
+            self._feed(prepared)
 
     def counts(self) -> dict[str, Any]:
         """Additive raw counts of everything fed so far (input of :func:`combine`)."""
@@ -124,10 +139,20 @@ class SequenceScorer:
 def evaluate_sequence(gt: GroundTruth, tracks: Tracks) -> dict[str, Any]:
     """Score a whole result against its GT: feeds every frame of GT ∪ tracks in order."""
     scorer = SequenceScorer(gt)
-    for frame in frames_to_score(gt, tracks):
-        rows = tracks.rows(int(frame))
-        scorer.update(int(frame), tracks.ids[rows], tracks.boxes[rows])
+    scorer.feed_tracks(tracks)
     return scorer.compute()
+
+
+def _plainly_valid(tracks: Tracks) -> bool:
+    """Whether every frame of ``tracks`` passes the scorer's per-frame checks (finite boxes, one box per id and
+    frame), tested on the whole array at once; ids are int64 in a :class:`Tracks` already."""
+    if not np.isfinite(tracks.boxes).all():
+        return False
+    if len(tracks) < 2:
+        return True
+    order = np.lexsort((tracks.ids, tracks.frames))
+    f, i = tracks.frames[order], tracks.ids[order]
+    return not bool(((f[1:] == f[:-1]) & (i[1:] == i[:-1])).any())
 
 
 Scored = Union[SequenceScorer, Mapping[str, Any]]
