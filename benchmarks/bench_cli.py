@@ -17,10 +17,16 @@ compares the least-disturbed run of each. Two times per process: its CPU time (u
 the trackers' speed-ups in bench_trackers.py), which the ratios ``*_over_*`` use because it stays put when other
 jobs take the cores, and its wall time from spawn to exit (ratios ``*_over_*_wall``), which is what a user waits
 on an idle machine. Both are in each benchmark's ``extra_info``.
+
+Every process runs with Python's bytecode cache on (``PYTHONDONTWRITEBYTECODE`` removed from its environment, as on
+a user's machine, where an installed package is imported from cached bytecode): where the variable is set, every
+process would compile the project's sources again, which costs the side that imports more of them (mot-bench's
+commands, not numpy or the reference scripts) ~0.1 s per process, a cost no user pays twice.
 """
 from __future__ import annotations
 
 import importlib.util
+import os
 import resource
 import shutil
 import subprocess
@@ -42,11 +48,14 @@ def _seconds(cmd: list[str]) -> float:
     return _cpu_and_wall(cmd)[1]
 
 
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}  # cached bytecode, as a user has it
+
+
 def _cpu_and_wall(cmd: list[str]) -> tuple[float, float]:
     """(CPU seconds, wall seconds) of one process run to its end (its own children included)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), wall

@@ -1,5 +1,6 @@
 """Metric computation per 1,000 frames: CLEAR/identity only, HOTA only, both (``evaluate_sequence``), and
-the environment's per-frame ``SequenceScorer.update`` path.
+the environment's per-frame ``SequenceScorer.update`` path; and one real result scored in-process by mot-bench and
+by TrackEval 1.3 (its own pipeline), in the same run.
 
 The scene is synthetic and fixed (seed 0): 12 pedestrians per frame on random walks, a tracker echoing them
 with jitter, 5 % misses, occasional identity switches and about one false positive per frame.
@@ -93,3 +94,57 @@ def test_scorer_updates_per_1000_frames(benchmark, scene) -> None:
         return errors
 
     assert benchmark(feed) > 0
+
+
+def _trackeval_dataset(mot15_root, tmp_path):
+    """TrackEval's ``MotChallenge2DBox`` over PETS09-S2L1's GT and the devkit's CEM result, laid out as it expects."""
+    import contextlib
+    import io
+    import shutil
+
+    with contextlib.redirect_stdout(io.StringIO()):  # TrackEval prints a note on import (BURST needs pycocotools)
+        trackeval = pytest.importorskip("trackeval", reason="pip install --no-deps trackeval==1.3.0")
+    seq = mot15_root / "PETS09-S2L1"
+    (tmp_path / "gt" / "SEQ" / "gt").mkdir(parents=True)
+    (tmp_path / "trk" / "T" / "data").mkdir(parents=True)
+    shutil.copy(seq / "gt" / "gt.txt", tmp_path / "gt" / "SEQ" / "gt" / "gt.txt")
+    shutil.copy(seq / "results" / "cem.txt", tmp_path / "trk" / "T" / "data" / "SEQ.txt")
+    with contextlib.redirect_stdout(io.StringIO()):
+        dataset = trackeval.datasets.MotChallenge2DBox({
+            "GT_FOLDER": str(tmp_path / "gt"), "TRACKERS_FOLDER": str(tmp_path / "trk"), "BENCHMARK": "MOT15",
+            "SKIP_SPLIT_FOL": True, "SEQ_INFO": {"SEQ": 795}, "TRACKERS_TO_EVAL": ["T"], "PRINT_CONFIG": False})
+    metrics = [trackeval.metrics.CLEAR({"PRINT_CONFIG": False}), trackeval.metrics.Identity({"PRINT_CONFIG": False}),
+               trackeval.metrics.HOTA()]
+    return dataset, metrics, seq
+
+
+def test_in_process_eval_against_trackeval(benchmark, mot15_root, tmp_path) -> None:
+    """One PETS09-S2L1 result read, preprocessed and scored (CLEAR, identity, HOTA) in this process: TrackEval 1.3's
+    pipeline (``MotChallenge2DBox`` reading and preprocessing, its three metric classes) against mot-bench's
+    (``read_mot_gt`` / ``read_mot_results``, ``evaluate_sequence``). Best of 7, alternating; the values agree
+    (tests/test_trackeval_reference.py)."""
+    import time
+
+    from mot_bench.data.mot import read_mot_gt, read_mot_results
+
+    dataset, metrics, seq = _trackeval_dataset(mot15_root, tmp_path)
+
+    def theirs() -> float:
+        raw = dataset.get_raw_seq_data("T", "SEQ")
+        data = dataset.get_preprocessed_seq_data(raw, "pedestrian")
+        values = [metric.eval_sequence(data) for metric in metrics]
+        return float(values[0]["MOTA"])
+
+    def ours() -> float:
+        return evaluate_sequence(read_mot_gt(seq / "gt" / "gt.txt"), read_mot_results(seq / "results" / "cem.txt"))["MOTA"]
+
+    assert theirs() == pytest.approx(ours(), abs=1e-9)
+    best = {"trackeval": float("inf"), "mot_bench": float("inf")}
+    for _ in range(7):
+        for name, fn in (("trackeval", theirs), ("mot_bench", ours)):
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
+    benchmark.extra_info.update(trackeval_s=best["trackeval"], mot_bench_s=best["mot_bench"],
+                                trackeval_over_mot_bench=best["trackeval"] / best["mot_bench"])
+    benchmark.pedantic(ours, rounds=3, iterations=1)

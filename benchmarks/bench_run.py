@@ -12,6 +12,7 @@ built first, outside the timing). Ratios measured in the same run:
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -27,9 +28,19 @@ TRACKERS = ("iou", "viou", "sort", "bytetrack", "vmf")
 WORKERS_TRACKER = "viou"
 
 
+# cached bytecode, as a user has it (see benchmarks/bench_cli.py): where PYTHONDONTWRITEBYTECODE is set, every run
+# would compile the project's sources again and the scoring's share of the run would look smaller than it is
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 @pytest.fixture(scope="module")
-def dataset():
-    return load_dataset("synthetic")  # builds the cache once, outside every timing
+def dataset(tmp_path_factory):
+    data = load_dataset("synthetic")  # builds the cache once, outside every timing
+    for tracker in ("iou", "sort", "bytetrack"):  # and the bytecode of the modules a run imports
+        subprocess.run([sys.executable, "-m", "mot_bench", "run", "--tracker", tracker, "--dataset", "synthetic:tiny",
+                        "--output", str(tmp_path_factory.mktemp("warm") / tracker), "--quiet"], check=True,
+                       capture_output=True, env=ENV)
+    return data
 
 
 def run_command(tracker: str, out: Path, workers: int = 1) -> float:
@@ -37,7 +48,7 @@ def run_command(tracker: str, out: Path, workers: int = 1) -> float:
     cmd = [sys.executable, "-m", "mot_bench", "run", "--tracker", tracker, "--output", str(out), "--json",
            "--workers", str(workers)]
     start = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=ENV)
     seconds = time.perf_counter() - start
     assert proc.returncode == 0, proc.stderr[-2000:]
     return seconds

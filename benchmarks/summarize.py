@@ -40,6 +40,7 @@ GAP_NOTES = {
     "eval": "scoring's CLEAR counts come from py-motmetrics, whose import alone (pandas, scipy.io, ~0.3 s) is more "
             "than TrackEval's (scipy.optimize, which mot-bench no longer imports), and whose MOTAccumulator.update "
             "is most of the scoring time; the rest of the eval path imports ~0.05 s beyond numpy",
+    "in_process": "TrackEval's pipeline is faster here",
     "run_process": "the run scores its result (py-motmetrics' import, ~0.3 s, and its accumulator, ~0.25 s on "
                    "PETS09-S2L1) and the bare loop scores nothing: scoring alone is several times the loop's whole "
                    "process; the run's other imports (environment, Gymnasium, protocol) are ~0.1 s",
@@ -118,6 +119,7 @@ def targets(data: dict) -> list[str]:
     cli = _extra(data, "bench_cli.py::test_cli_startup").get("version_over_import_numpy")
     whole_eval = _extra(data, "bench_cli.py::test_eval_whole_process")
     evals = [(ref, whole_eval.get(f"{ref}_over_mot_bench_eval")) for ref in ("trackeval", "motmetrics")]
+    in_process = _extra(data, "bench_metrics.py::test_in_process_eval_against_trackeval").get("trackeval_over_mot_bench")
     whole_run = _extra(data, "bench_cli.py::test_run_whole_process").get("run_over_bare_loop")
     vmf = [("20 people, 2 threads", _extra(data, "test_vmf_realtime[20-2]").get("fps"))]
     vmf_one = [("1 thread", _extra(data, "test_vmf_realtime[20-1]").get("fps"))]
@@ -163,6 +165,8 @@ def targets(data: dict) -> list[str]:
                 lambda v: v <= 1.5, "cli"),
         _target("`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)",
                 evals, "> 1 (faster than each)", lambda v: v > 1, "eval"),
+        _target("in-process scoring of one PETS09-S2L1 result (read, preprocess, CLEAR + identity + HOTA): "
+                "TrackEval 1.3's time / mot-bench's", [("", in_process)], ">= 1", lambda v: v >= 1, "in_process"),
         _target("`mot-bench run --tracker iou` on PETS09-S2L1 / the bare IOU loop script (whole processes)",
                 [("", whole_run)], "<= 2", lambda v: v <= 2, "run_process"),
         _target("vMF tracker frames per second, 2 cores, detection excluded", vmf, ">= 30 at 15-20 people",

@@ -102,15 +102,21 @@ def _import_module(name: str) -> Any:
 
 
 def _load_entry_points(kind: str) -> None:
+    """Every kind's entry points, from one scan of the installed distributions (each scan reads all of their
+    metadata, ~40 ms with a few hundred installed; a run needs trackers and detectors)."""
     if kind in _entry_points_loaded:
         return
-    _entry_points_loaded.add(kind)
-    for ep in metadata.entry_points(group=f"mot_bench.{kind}"):
-        if ep.name in _registry[kind]:
+    found = metadata.entry_points()
+    for each in _registry:
+        if each in _entry_points_loaded:
             continue
-        dist = getattr(ep, "dist", None)
-        origin = f"entry point ({dist.name})" if dist is not None else "entry point"
-        _registry[kind][ep.name] = PluginSpec(kind, ep.name, ep.value, origin)
+        _entry_points_loaded.add(each)
+        for ep in found.select(group=f"mot_bench.{each}"):
+            if ep.name in _registry[each]:
+                continue
+            dist = getattr(ep, "dist", None)
+            origin = f"entry point ({dist.name})" if dist is not None else "entry point"
+            _registry[each][ep.name] = PluginSpec(each, ep.name, ep.value, origin)
 
 
 def _register(kind: str, name: str | None) -> Callable[[T], T]:

@@ -336,3 +336,40 @@ def test_load_real_mot15() -> None:
     assert pets.frame(1).shape == (576, 768, 3)
     assert len(pets.detections) == 4359 and ds["TUD-Campus"].frames is None
     assert len(ds["TUD-Stadtmitte"].gt) == 1156
+
+
+def _folder_with_bad_video(root: Path) -> Path:
+    """A sequence folder with seqinfo.ini, GT, detections and a video file that is not a video."""
+    seq = root / "S1"
+    (seq / "gt").mkdir(parents=True)
+    (seq / "det").mkdir()
+    (seq / "seqinfo.ini").write_text(SEQINFO)
+    (seq / "gt" / "gt.txt").write_text("".join(f"{f},1,10,10,20,30,1,1,1\n" for f in (1, 2, 3)))
+    (seq / "det" / "det.txt").write_text("".join(f"{f},-1,11,10,20,30,0.9,-1,-1,-1\n" for f in (1, 2, 3)))
+    (seq / "video.avi").write_bytes(bytes(range(256)) * 64)
+    return seq
+
+
+def test_a_seqinfo_folder_opens_its_frames_when_they_are_first_needed(tmp_path: Path) -> None:
+    """seqinfo.ini gives the size and length, so loading opens no video (nor imports OpenCV): a tracker without
+    pixels runs although the video is unreadable; one that needs pixels stops with one line naming the video."""
+    import subprocess
+    import sys
+
+    seq = _folder_with_bad_video(tmp_path)
+    code = ("import sys; from mot_bench.data.mot import load_sequence; "
+            f"s = load_sequence({str(seq)!r}); print(s.has_frames, 'cv2' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["True", "False"]
+
+    def run(tracker: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "mot_bench", "run", "--tracker", tracker, "--dataset",
+                               f"mot:{seq}", "--output", str(tmp_path / tracker), "--quiet"],
+                              capture_output=True, text=True)
+
+    ok = run("iou")
+    assert ok.returncode == 0, ok.stderr
+    bad = run("viou")
+    lines = [line for line in bad.stderr.splitlines() if line.strip() and "note:" not in line]
+    assert bad.returncode != 0 and len(lines) == 1 and "video.avi" in lines[0] and "cannot open video" in lines[0], \
+        bad.stderr

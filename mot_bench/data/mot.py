@@ -32,7 +32,9 @@ from typing import Iterable, Sequence as Seq
 import numpy as np
 
 from mot_bench.data.checks import shown
-from mot_bench.data.sequence import Dataset, Detections, GroundTruth, Sequence, SequenceInfo, Tracks
+from mot_bench.data.sequence import (
+    VIDEO_EXTENSIONS, Dataset, DeferredFrames, Detections, GroundTruth, Sequence, SequenceInfo, Tracks,
+)
 from mot_bench.errors import DatasetFormatError
 from mot_bench.io import atomic_open
 
@@ -348,11 +350,18 @@ def write_mot_results(path: str | Path, tracks: Tracks) -> None:
     """Write ``frame,id,x,y,w,h,score,-1,-1,-1`` sorted by frame then id, atomically and losslessly."""
     t = tracks.sorted()
     _check_writable(path, t.frames, t.boxes)
-    f = format_number
-    _write_rows(path, (
-        [str(int(fr)), str(int(i)), f(b[0]), f(b[1]), f(b[2]), f(b[3]), f(s), "-1", "-1", "-1"]
-        for fr, i, b, s in zip(t.frames, t.ids, t.boxes, t.scores)
+    if not np.isfinite(t.scores).all():
+        format_number(float(t.scores[~np.isfinite(t.scores)][0]))  # raises, naming the value
+    f = _format_finite
+    _write_rows(path, (  # Python floats (tolist): the same text as format_number, without NumPy scalars
+        [str(fr), str(i), f(x), f(y), f(w), f(h), f(s), "-1", "-1", "-1"]
+        for fr, i, (x, y, w, h), s in zip(t.frames.tolist(), t.ids.tolist(), t.boxes.tolist(), t.scores.tolist())
     ))
+
+
+def _format_finite(v: float) -> str:
+    """:func:`format_number` of a value already known to be finite."""
+    return str(int(v)) if v.is_integer() and abs(v) < 2**53 else repr(v)
 
 
 def write_mot_detections(path: str | Path, detections: Detections) -> None:
@@ -391,17 +400,28 @@ def is_sequence_dir(path: Path) -> bool:
     return any((path / name).exists() for name in ("seqinfo.ini", "gt", "det", "img1"))
 
 
-def _frame_source(seq_dir: Path, im_dir: str):
-    """Image folder (``img1`` or seqinfo's imDir) or the one video file of the folder; None when neither."""
+def _frame_source(seq_dir: Path, im_dir: str, deferred: bool = False):
+    """Image folder (``img1`` or seqinfo's imDir) or the one video file of the folder; None when neither.
+    ``deferred``: opened on first use (:class:`~mot_bench.data.sequence.DeferredFrames`), for a folder whose
+    seqinfo.ini says what the frames would (size, length)."""
+    from functools import partial
+
     images = seq_dir / im_dir
     if images.is_dir():
-        from mot_bench.data.video import ImageFolderFrames
+        source, path = partial(_open_frames, "images", images), images
+    else:
+        videos = [p for p in sorted(seq_dir.iterdir()) if p.is_file() and p.suffix.lower() in VIDEO_EXTENSIONS]
+        if len(videos) != 1:
+            return None
+        source, path = partial(_open_frames, "video", videos[0]), videos[0]
+    return DeferredFrames(source, str(path)) if deferred else source()
 
-        return ImageFolderFrames(images)
-    from mot_bench.data.video import VIDEO_EXTENSIONS, VideoFrames
 
-    videos = [p for p in sorted(seq_dir.iterdir()) if p.is_file() and p.suffix.lower() in VIDEO_EXTENSIONS]
-    return VideoFrames(videos[0]) if len(videos) == 1 else None
+def _open_frames(kind: str, path: Path):
+    """The frame source of an image folder or a video file (OpenCV is imported here, when frames are needed)."""
+    from mot_bench.data.video import ImageFolderFrames, VideoFrames
+
+    return ImageFolderFrames(path) if kind == "images" else VideoFrames(path)
 
 
 def load_sequence(seq_dir: str | Path, benchmark: str = "auto", det_name: str = "det.txt") -> Sequence:
@@ -425,7 +445,7 @@ def load_sequence(seq_dir: str | Path, benchmark: str = "auto", det_name: str = 
     gt_path, det_path = seq_dir / "gt" / "gt.txt", seq_dir / "det" / det_name
     gt, gt_benchmark = read_mot_gt_as(gt_path, benchmark) if gt_path.exists() else (None, None)
     dets = read_mot_detections(det_path) if det_path.exists() else None
-    frames = _frame_source(seq_dir, im_dir)
+    frames = _frame_source(seq_dir, im_dir, deferred=info is not None)
     warnings: list[str] = []
     length_source = f"seqLength of {seqinfo}"
     if info is None:

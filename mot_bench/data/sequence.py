@@ -12,7 +12,7 @@ Conventions, fixed for the whole project:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Mapping, Protocol, runtime_checkable
+from typing import Any, Callable, Iterator, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -39,6 +39,10 @@ class SequenceInfo:
         }
 
 
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")
+VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv", ".webm")
+
+
 @runtime_checkable
 class FrameSource(Protocol):
     """Lazy, random-access frames. ``source[k]`` is frame ``k`` (1-based) as RGB uint8 (H, W, 3).
@@ -49,6 +53,41 @@ class FrameSource(Protocol):
     def __len__(self) -> int: ...
 
     def __getitem__(self, frame: int) -> np.ndarray: ...
+
+
+class DeferredFrames:
+    """A frame source opened on first use (``open_source()``, e.g. ``functools.partial(VideoFrames, path)``).
+
+    A MOTChallenge folder whose ``seqinfo.ini`` gives the frame size and length need not open its video or read its
+    first image (nor import OpenCV) for a tracker that never looks at pixels; a tracker that does gets the same
+    frames, and an unreadable video or image folder is reported then, as the same one-line error.
+    """
+
+    def __init__(self, open_source: Callable[[], FrameSource], what: str) -> None:
+        self._open_source = open_source
+        self.what = what
+        self._source: FrameSource | None = None
+
+    def opened(self) -> FrameSource:
+        if self._source is None:
+            self._source = self._open_source()
+        return self._source
+
+    def __len__(self) -> int:
+        return len(self.opened())
+
+    def __getitem__(self, frame: int) -> np.ndarray:
+        return self.opened()[frame]
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for k in range(1, len(self) + 1):
+            yield self[k]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_source": None}  # a worker opens its own
+
+    def __repr__(self) -> str:
+        return f"DeferredFrames({self.what}, {'opened' if self._source is not None else 'not opened yet'})"
 
 
 def _as_1d(values: Any, dtype: Any, n: int, default: Any) -> np.ndarray:

@@ -24,11 +24,9 @@ from typing import Any, Iterator
 import cv2
 import numpy as np
 
-from mot_bench.data.sequence import Dataset, Sequence, SequenceInfo
+from mot_bench.data.sequence import IMAGE_EXTENSIONS, Dataset, Sequence, SequenceInfo
 from mot_bench.errors import DatasetFormatError
 
-IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")
-VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv", ".webm")
 DEFAULT_FOLDER_FPS = 30.0  # an image folder says nothing about its frame rate; MOTChallenge/VisDrone use seqinfo
 
 # Forward jumps: grab (decode without colour conversion) through the skipped frames, or seek. A seek decodes

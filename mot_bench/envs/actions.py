@@ -105,7 +105,7 @@ def check_boxes(boxes: Any, where: str, n: int, bounds: BoxBounds | None = None)
 
 def check_unique(ids: np.ndarray, where: str) -> None:
     """One box per track id and frame."""
-    if len(ids) > 1 and len(np.unique(ids)) != len(ids):
+    if len(ids) > 1 and len(set(ids.tolist())) != len(ids):  # a set: ~10x cheaper than np.unique at tens of ids
         uniq, counts = np.unique(ids, return_counts=True)
         raise ActionError(f"{where}: duplicate track id {int(uniq[counts > 1][0])} "
                           "(it appears twice; one box per id and frame)")
