@@ -24,6 +24,25 @@ def _intersection(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh[..., 0] * wh[..., 1]
 
 
+def _iou(ax1: np.ndarray, ay1: np.ndarray, aw: np.ndarray, ah: np.ndarray,
+         bx1: np.ndarray, by1: np.ndarray, bw: np.ndarray, bh: np.ndarray) -> np.ndarray:
+    """IoU of boxes given as broadcastable coordinate arrays (the one place its arithmetic is written)."""
+    ax2, ay2 = ax1 + aw, ay1 + ah
+    bx2, by2 = bx1 + bw, by1 + bh
+    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
+    np.maximum(iw, 0.0, out=iw)
+    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
+    np.maximum(ih, 0.0, out=ih)
+    inter = iw * ih
+    area_a = (ax2 - ax1) * (ay2 - ay1)
+    area_b = (bx2 - bx1) * (by2 - by1)
+    union = area_a + area_b - inter
+    valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
+    out = np.zeros_like(inter)
+    np.divide(inter, union, out=out, where=valid)
+    return np.minimum(out, 1.0, out=out)
+
+
 def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     """IoU of every box in ``a`` (N, 4) with every box in ``b`` (M, 4) as an (N, M) float64 array.
 
@@ -33,45 +52,16 @@ def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
     if a.shape[0] == 0 or b.shape[0] == 0:
         return np.zeros((a.shape[0], b.shape[0]), dtype=np.float64)
-    ax1, ay1 = a[:, 0:1], a[:, 1:2]
-    ax2, ay2 = ax1 + a[:, 2:3], ay1 + a[:, 3:4]
-    bx1, by1 = b[:, 0], b[:, 1]
-    bx2, by2 = bx1 + b[:, 2], by1 + b[:, 3]
-    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
-    np.maximum(iw, 0.0, out=iw)
-    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
-    np.maximum(ih, 0.0, out=ih)
-    inter = iw * ih
-    area_a = (ax2 - ax1) * (ay2 - ay1)
-    area_b = (bx2 - bx1) * (by2 - by1)
-    union = area_a + area_b - inter
-    valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
-    out = np.zeros_like(inter)
-    np.divide(inter, union, out=out, where=valid)
-    return np.minimum(out, 1.0, out=out)
+    return _iou(a[:, 0:1], a[:, 1:2], a[:, 2:3], a[:, 3:4], b[:, 0], b[:, 1], b[:, 2], b[:, 3])
 
 
 def iou_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
-    """IoU of ``a[k]`` with ``b[k]`` for each row k of two (K, 4) arrays: the operations of :func:`iou_matrix` in the
-    same order, element by element, so ``iou_pairs(a[i], b[j]) == iou_matrix(a, b)[i, j]`` bit for bit. Scoring a
-    whole sequence gathers every frame's (GT, track) pairs and calls this once instead of once per frame."""
+    """IoU of ``a[k]`` with ``b[k]`` for each row k of two (K, 4) arrays: the arithmetic of :func:`iou_matrix`,
+    element by element, so ``iou_pairs(a[i], b[j]) == iou_matrix(a, b)[i, j]`` bit for bit. Scoring a whole
+    sequence gathers every frame's (GT, track) pairs and calls this once instead of once per frame."""
     a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)
     b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
-    ax1, ay1, bx1, by1 = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-    ax2, ay2 = ax1 + a[:, 2], ay1 + a[:, 3]
-    bx2, by2 = bx1 + b[:, 2], by1 + b[:, 3]
-    iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
-    np.maximum(iw, 0.0, out=iw)
-    ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
-    np.maximum(ih, 0.0, out=ih)
-    inter = iw * ih
-    area_a = (ax2 - ax1) * (ay2 - ay1)
-    area_b = (bx2 - bx1) * (by2 - by1)
-    union = area_a + area_b - inter
-    valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
-    out = np.zeros_like(inter)
-    np.divide(inter, union, out=out, where=valid)
-    return np.minimum(out, 1.0, out=out)
+    return _iou(a[:, 0], a[:, 1], a[:, 2], a[:, 3], b[:, 0], b[:, 1], b[:, 2], b[:, 3])
 
 
 def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
