@@ -37,18 +37,15 @@ GAP_NOTES = {
                  "tracked/lost/removed list bookkeeping (kept: the output depends on it) are most of our time",
     "vmf_threads": "the default re-measures the free cores only at each sequence's first embedding and every 10 s",
     "cli": "start-up imports beyond numpy",
-    "eval": "scoring's CLEAR counts come from py-motmetrics, whose import alone (pandas, scipy.io, ~0.3 s) is more "
-            "than TrackEval's (scipy.optimize, which mot-bench no longer imports), and whose MOTAccumulator.update "
-            "is most of the scoring time; the rest of the eval path imports ~0.05 s beyond numpy",
+    "eval": "the eval path's imports beyond numpy (~0.05 s) and its scoring of the file",
     "in_process": "TrackEval's pipeline is faster here",
-    "run_process": "the run scores its result (py-motmetrics' import, ~0.3 s, and its accumulator, ~0.25 s on "
-                   "PETS09-S2L1) and the bare loop scores nothing: scoring alone is several times the loop's whole "
-                   "process; the run's other imports (environment, Gymnasium, protocol) are ~0.1 s",
+    "run_process": "the run imports Gymnasium for its environment (~0.06 s), reads the installed entry points to find "
+                   "its plug-ins (~0.04 s), checks every action and scores its result (CLEAR, identity and HOTA, "
+                   "~0.1 s on PETS09-S2L1); the bare loop does none of these, and its whole process is ~0.35 s of CPU",
     "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time)",
-    "metrics": "py-motmetrics' accumulator (required: real accumulators) is ~60% of scoring (MOTAccumulator.update, "
-               "~0.2 ms per frame at the synthetic benchmark's density, and its final compute): even with the rest "
-               "of scoring free, a run of a tracker that costs less than that per frame (IOU, SORT) spends more "
-               "than 10% in it; the quadratic fragmentation count of motmetrics is already replaced by our own",
+    "metrics": "scoring a result (preprocessing, CLEAR, identity and HOTA; HOTA about 40 %) costs ~0.1 ms per frame "
+               "at the synthetic benchmark's density, against a whole run of a few tenths of a millisecond per frame "
+               "for IOU, SORT and ByteTrack (start-up and the dataset load included)",
     "frames": "cost per frame should not grow with sequence length",
     "people": "a growth exponent above 2 means worse than quadratic in people per frame",
     "detector": "the network's convolutions at stride 4 on the whole padded frame are nearly all of the time",
@@ -219,6 +216,12 @@ def summarize(data: dict) -> str:
         f"Measured with pytest-benchmark on {machine.get('cpu', {}).get('brand_raw', 'this machine')} "
         f"({machine.get('cpu', {}).get('count', '?')} cores), Python {machine.get('python_version', '?')}, "
         f"{data.get('datetime', '')[:10]}. Produced by `benchmarks/summarize.py`; do not edit by hand.",
+        "",
+        "Every baseline is the published code or follows it: IOU, SORT and ByteTrack are timed against references that "
+        "keep the published repositories' data structures and loops, with identical tracks asserted "
+        "(`benchmarks/bench_trackers.py` names each repository and commit); `eval` against TrackEval's and "
+        "py-motmetrics' own pipelines, in-process scoring against TrackEval's own classes; whole processes run "
+        "with Python's bytecode cache, as on a user's machine.",
         *(["", *rerun_lines] if rerun_lines else []),
         "",
         *targets(data),

@@ -47,10 +47,12 @@ def test_targets_read_the_ratios_and_say_why_when_missed():
     assert rows['`mot-bench --version` / `python -c "import numpy"` (whole processes)'].endswith("| met |")
     assert rows["`mot-bench run` with --workers 2 over --workers 1 (V-IOU, 6 videos)"].endswith("| met |")
     whole_eval = rows["`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)"]
-    assert "trackeval 0.95, motmetrics 1.4 | not met: scoring's CLEAR counts come from py-motmetrics" in whole_eval
+    assert "trackeval 0.95, motmetrics 1.4 | not met: the eval path's imports" in whole_eval
     assert rows["`mot-bench run --tracker iou` on PETS09-S2L1 / the bare IOU loop script (whole processes)"].endswith(
         "| 1.9 | met |")
     assert "not measured in this run" in rows["metric computation / whole `mot-bench run` (synthetic fold 0)"]
+    in_process = next(line for label, line in rows.items() if label.startswith("in-process scoring"))
+    assert "not measured in this run" in in_process
     people = rows["growth exponent in people per frame, 5 -> 80"]
     assert "vmf 2" in people and people.endswith("| met |")  # 256x the cost for 16x the people: exactly quadratic
     text = summarize.summarize(data)
