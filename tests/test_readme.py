@@ -17,6 +17,8 @@ How each block runs; the substitutions listed here are the only differences from
       identities, which tiny does not have); one-dataset runs get an OOD-protocol encoder, as the README says.
       The committed checkpoint of every fold the command names must exist, or the test fails;
     * ``/data/cuhk03-np`` (a user's data folder): synthetic:tiny's street patch set, a CUHK03-NP folder.
+    * ``train`` without ``--epochs``: ``--epochs 1`` (one epoch of the README's schedule on synthetic:tiny; the
+      detector's 24 take minutes, and ~12x longer on a CPU that only emulates bfloat16);
     * ``video:flight.mp4`` (a user's video): ``flight.mp4`` is written first from synthetic:tiny's first video
       (its first 30 frames, MPEG-4); ``model=my_yolo.onnx`` (a user's ONNX detector): the committed fold-0
       detector exported to that file by ``mot-bench export`` (YOLO layouts are tested in test_onnx_detector.py).
@@ -158,6 +160,8 @@ def substitute(argv: list[str], models: Callable[[], dict[str, Path]], capsys: p
             out[out.index("--model") + 1] = str(models()[setting])
     if "--dataset" not in out and _takes(out[0], "--dataset", capsys):
         out += ["--dataset", TINY]
+    if out[0] == "train" and "--epochs" not in out:
+        out += ["--epochs", "1"]  # the schedule is the README's; its length (24 detector epochs) is not the point here
     return out
 
 
