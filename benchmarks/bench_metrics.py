@@ -121,7 +121,7 @@ def _trackeval_dataset(mot15_root, tmp_path):
 def test_in_process_eval_against_trackeval(benchmark, mot15_root, tmp_path) -> None:
     """One PETS09-S2L1 result read, preprocessed and scored (CLEAR, identity, HOTA) in this process: TrackEval 1.3's
     pipeline (``MotChallenge2DBox`` reading and preprocessing, its three metric classes) against mot-bench's
-    (``read_mot_gt`` / ``read_mot_results``, ``evaluate_sequence``). Best of 7, alternating; the values agree
+    (``read_mot_gt`` / ``read_mot_results``, ``evaluate_sequence``). Best CPU time of 7, alternating; the values agree
     (tests/test_trackeval_reference.py)."""
     import time
 
@@ -142,9 +142,9 @@ def test_in_process_eval_against_trackeval(benchmark, mot15_root, tmp_path) -> N
     best = {"trackeval": float("inf"), "mot_bench": float("inf")}
     for _ in range(7):
         for name, fn in (("trackeval", theirs), ("mot_bench", ours)):
-            start = time.perf_counter()
+            start = time.process_time()  # CPU time: both sides are single-threaded, and other jobs' load stays out
             fn()
-            best[name] = min(best[name], time.perf_counter() - start)
+            best[name] = min(best[name], time.process_time() - start)
     benchmark.extra_info.update(trackeval_s=best["trackeval"], mot_bench_s=best["mot_bench"],
                                 trackeval_over_mot_bench=best["trackeval"] / best["mot_bench"])
     benchmark.pedantic(ours, rounds=3, iterations=1)

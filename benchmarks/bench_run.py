@@ -58,6 +58,7 @@ def scoring_seconds(dataset, out: Path) -> float:
     """Seconds to score every result file of a finished run against its GT."""
     work = [(dataset[p.stem].gt, read_mot_results(p)) for p in sorted((out / "fold0").glob("*.txt"))]
     assert work, f"no result files in {out / 'fold0'}"
+    evaluate_sequence(*work[0])  # once untimed: the first call of a process also loads the scoring modules
     start = time.perf_counter()
     for gt, tracks in work:
         evaluate_sequence(gt, tracks)

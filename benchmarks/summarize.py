@@ -23,9 +23,10 @@ RATIO_HINTS = ("ratio", "speedup", "_over_", "per_second", "fps", "share", "expo
 # Why a target can be missed on this machine, as measured (shown beside a target that is not met).
 GAP_NOTES = {
     "env": "the environment checks every action a tracker sends (integer ids in range, no duplicates, finite boxes "
-           "inside the frame's allowed range, revisions) and builds the observation and info dicts, ~25-35 us per "
-           "frame; the direct loop it is compared with checks nothing, and IOU itself costs only ~40 us per frame at "
-           "PETS09 density, so a fixed per-frame cost of that size is a visible share",
+           "inside the frame's allowed range, revisions) and builds the observation and info dicts, ~50-70 us per "
+           "frame; the direct loop checks nothing, and with scoring now ~4x faster the loop it is compared with "
+           "costs only ~150 us per frame at PETS09 density (IOU ~40 us, scoring ~100 us), so that fixed cost is "
+           "a third of it (with version 1's scoring, 1.03)",
     "iou": "below ~10 detections per frame the reference's whole frame costs 10-35 us (a few dozen IoU calls of "
            "~1 us); ours is plain Python there too (iou_matrix's arithmetic written out, no numpy in the greedy "
            "pick), but an online tracker also pays a fixed ~3-5 us per frame that the offline reference does not: "
