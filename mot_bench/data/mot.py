@@ -326,9 +326,7 @@ def format_number(value: float) -> str:
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"cannot write a non-finite number: {v!r}")
-    if v.is_integer() and abs(v) < 2**53:
-        return str(int(v))
-    return repr(v)
+    return _format_finite(v)
 
 
 def _write_rows(path: str | Path, rows: Iterable[Iterable[str]]) -> None:
