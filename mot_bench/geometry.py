@@ -29,13 +29,18 @@ def _iou(ax1: np.ndarray, ay1: np.ndarray, aw: np.ndarray, ah: np.ndarray,
     """IoU of boxes given as broadcastable coordinate arrays (the one place its arithmetic is written)."""
     ax2, ay2 = ax1 + aw, ay1 + ah
     bx2, by2 = bx1 + bw, by1 + bh
+    return _iou_of_corners(ax1, ay1, ax2, ay2, (ax2 - ax1) * (ay2 - ay1), bx1, by1, bx2, by2, (bx2 - bx1) * (by2 - by1))
+
+
+def _iou_of_corners(ax1: np.ndarray, ay1: np.ndarray, ax2: np.ndarray, ay2: np.ndarray, area_a: np.ndarray,
+                    bx1: np.ndarray, by1: np.ndarray, bx2: np.ndarray, by2: np.ndarray, area_b: np.ndarray
+                    ) -> np.ndarray:
+    """The rest of :func:`_iou`, from corners and areas (computed per box, so they can be computed once per box)."""
     iw = np.minimum(ax2, bx2) - np.maximum(ax1, bx1)
     np.maximum(iw, 0.0, out=iw)
     ih = np.minimum(ay2, by2) - np.maximum(ay1, by1)
     np.maximum(ih, 0.0, out=ih)
     inter = iw * ih
-    area_a = (ax2 - ax1) * (ay2 - ay1)
-    area_b = (bx2 - bx1) * (by2 - by1)
     union = area_a + area_b - inter
     valid = (area_a > _EPS) & (area_b > _EPS) & (union > _EPS)
     out = np.zeros_like(inter)
@@ -55,13 +60,25 @@ def iou_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     return _iou(a[:, 0:1], a[:, 1:2], a[:, 2:3], a[:, 3:4], b[:, 0], b[:, 1], b[:, 2], b[:, 3])
 
 
-def iou_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
+def iou_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray, a_index: np.ndarray | None = None,
+              b_index: np.ndarray | None = None) -> np.ndarray:
     """IoU of ``a[k]`` with ``b[k]`` for each row k of two (K, 4) arrays: the arithmetic of :func:`iou_matrix`,
     element by element, so ``iou_pairs(a[i], b[j]) == iou_matrix(a, b)[i, j]`` bit for bit. Scoring a whole
-    sequence gathers every frame's (GT, track) pairs and calls this once instead of once per frame."""
+    sequence gathers every frame's (GT, track) pairs and calls this once instead of once per frame.
+
+    With ``a_index`` and ``b_index`` (K,) the pairs are ``(a[a_index[k]], b[b_index[k]])``: corners and areas are
+    then computed once per box and gathered per pair (the same values, so the same bits), instead of gathering
+    boxes into two (K, 4) arrays first."""
     a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)
     b = np.asarray(b_xywh, dtype=np.float64).reshape(-1, 4)
-    return _iou(a[:, 0], a[:, 1], a[:, 2], a[:, 3], b[:, 0], b[:, 1], b[:, 2], b[:, 3])
+    if a_index is None or b_index is None:
+        return _iou(a[:, 0], a[:, 1], a[:, 2], a[:, 3], b[:, 0], b[:, 1], b[:, 2], b[:, 3])
+    per_box = []
+    for boxes, index in ((a, a_index), (b, b_index)):
+        x1, y1 = boxes[:, 0].copy(), boxes[:, 1].copy()
+        x2, y2 = x1 + boxes[:, 2], y1 + boxes[:, 3]
+        per_box.extend(v[index] for v in (x1, y1, x2, y2, (x2 - x1) * (y2 - y1)))
+    return _iou_of_corners(*per_box)
 
 
 def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:

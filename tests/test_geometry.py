@@ -97,4 +97,6 @@ def test_iou_pairs_equals_iou_matrix_bit_for_bit(a: list, b: list) -> None:
     i, j = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
     pairs = iou_pairs(a_arr[i.ravel()], b_arr[j.ravel()]).reshape(len(a), len(b))
     assert np.array_equal(pairs, iou_matrix(a_arr, b_arr))
+    indexed = iou_pairs(a_arr, b_arr, i.ravel(), j.ravel()).reshape(len(a), len(b))  # per-box corners, gathered
+    assert np.array_equal(indexed, pairs)
     assert iou_pairs(np.zeros((0, 4)), np.zeros((0, 4))).shape == (0,)

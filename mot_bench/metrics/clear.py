@@ -87,11 +87,11 @@ class ClearAccumulator:
 
         step = self._step_match
         candidate = sim >= CLEAR_THRESHOLD - _EPS
-        if candidate.sum(axis=0).max() <= 1 and candidate.sum(axis=1).max() <= 1:
-            # No box has two candidates: every candidate pair (score > eps) is in the only optimal assignment,
-            # so the Hungarian step would return exactly these, rows ascending as SciPy returns them.
-            rows, cols = np.nonzero(candidate)
-        else:
+        rows, cols = np.nonzero(candidate)  # row-major: rows ascending
+        row_list, col_list = rows.tolist(), cols.tolist()
+        # When no box has two candidates, every candidate pair (score > eps) is in the only optimal assignment, so
+        # the Hungarian step would return exactly these, rows ascending as SciPy returns them: it runs otherwise only.
+        if len(set(row_list)) != len(row_list) or len(set(col_list)) != len(col_list):
             previous = np.array([step.get(g, -1) for g in gt_list], dtype=np.int64)
             had_previous = np.array([g in step for g in gt_list], dtype=bool)
             score = sim + CONTINUATION_BONUS * ((tracks[None, :] == previous[:, None]) & had_previous[:, None])
@@ -104,7 +104,8 @@ class ClearAccumulator:
         idsw = 0
         last = self._last_match
         new_step: dict[int, int] = {}
-        for g, t in zip(matched_gt.tolist(), matched_tracks.tolist()):
+        matched_gt_list = matched_gt.tolist()
+        for g, t in zip(matched_gt_list, matched_tracks.tolist()):
             before = last.get(g)
             if before is not None and before != t:
                 idsw += 1
@@ -113,10 +114,12 @@ class ClearAccumulator:
                 self._segments[g] += 1
             new_step[g] = t
         self._step_match = new_step
-        self._matched_of.update(matched_gt.tolist())
+        self._matched_of.update(matched_gt_list)
 
         n = len(rows)
-        sum_iou = float(sum(sim[rows, cols])) if n else 0.0  # NumPy scalars summed in match order, as TrackEval
+        sum_iou = 0.0
+        for value in sim[rows, cols].tolist():  # summed one by one in match order, as TrackEval's sum() of NumPy
+            sum_iou += value  # scalars does (not builtins.sum: on Python floats 3.12+ compensates the rounding)
         self._tp += n
         self._fn += len(gt) - n
         self._fp += len(tracks) - n

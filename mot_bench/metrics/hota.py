@@ -90,8 +90,10 @@ def _relabel(ids_per_frame: Sequence[np.ndarray]) -> tuple[list[np.ndarray], int
     """Map arbitrary ids to 0..K-1 (TrackEval relabels ids to be contiguous the same way)."""
     if not ids_per_frame:
         return [], 0
-    uniq = np.unique(np.concatenate([np.asarray(i, dtype=np.int64) for i in ids_per_frame]))
-    return [np.searchsorted(uniq, np.asarray(i, dtype=np.int64)) for i in ids_per_frame], len(uniq)
+    all_ids = np.concatenate([np.asarray(i, dtype=np.int64).reshape(-1) for i in ids_per_frame])
+    uniq, labels = np.unique(all_ids, return_inverse=True)
+    ends = np.cumsum([len(i) for i in ids_per_frame]).tolist()
+    return [labels[lo:hi] for lo, hi in zip([0, *ends[:-1]], ends)], len(uniq)
 
 
 def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> HotaCounts:
@@ -109,38 +111,60 @@ def hota_counts(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> 
         res.fp += num_tr
         return res
 
+    # Every (GT, tracker) pair of every frame as one array, row-major per frame: the element-wise steps below run
+    # on all pairs at once (the same operations per element, so the same bits as frame by frame); only the sums
+    # over a frame's rows and columns and the assignment stay per frame (NumPy's pairwise summation order).
+    n_g = np.array([len(g) for g in gt_ids], dtype=np.int64)
+    n_t = np.array([len(t) for t in tr_ids], dtype=np.int64)
+    sizes = n_g * n_t
+    starts = np.cumsum(sizes) - sizes
+    pair_sim = np.concatenate([sim.reshape(-1) for sim in sims])
+    frame_of = np.repeat(np.arange(len(sims)), sizes)
+    local = np.arange(len(pair_sim)) - starts[frame_of]
+    width = np.maximum(n_t[frame_of], 1)
+    g_row = (np.cumsum(n_g) - n_g)[frame_of] + local // width  # the pair's row in the concatenated GT ids
+    t_col = (np.cumsum(n_t) - n_t)[frame_of] + local % width
+    pair_gt_id, pair_tr_id = np.concatenate(gt_ids)[g_row], np.concatenate(tr_ids)[t_col]
+    pair_key = pair_gt_id * n_tr + pair_tr_id
+
     # Pass 1: soft potential matches and detection counts per id.
-    potential = np.zeros((n_gt, n_tr))
     gt_count = np.bincount(np.concatenate(gt_ids), minlength=n_gt).astype(np.float64)[:, None]
     tr_count = np.bincount(np.concatenate(tr_ids), minlength=n_tr).astype(np.float64)[None, :]
-    for g, t, s in zip(gt_ids, tr_ids, sims):
-        if len(g) and len(t):
-            denom = s.sum(0)[None, :] + s.sum(1)[:, None] - s
-            sim_iou = np.zeros_like(s)
-            np.divide(s, denom, out=sim_iou, where=denom > _EPS)
-            potential[g[:, None], t[None, :]] += sim_iou
+    col_sums = [sim.sum(0) for sim in sims]
+    row_sums = [sim.sum(1) for sim in sims]
+    denom = np.concatenate(col_sums)[t_col] + np.concatenate(row_sums)[g_row] - pair_sim
+    sim_iou = np.zeros_like(pair_sim)
+    np.divide(pair_sim, denom, out=sim_iou, where=denom > _EPS)
+    # summed per pair in frame order from 0, as adding each frame's matrix in turn does (a pair is once per frame)
+    potential = np.bincount(pair_key, weights=sim_iou, minlength=n_gt * n_tr).reshape(n_gt, n_tr)
     alignment = potential / (gt_count + tr_count - potential)
 
     # Pass 2: per-frame optimal matching; a pair passing alpha_k passes every smaller alpha too, so
     # each match is recorded once with the number of alphas it passes.
     thresholds = ALPHAS - _EPS
     n_alpha = len(ALPHAS)
+    neg_score = -(alignment.reshape(-1)[pair_key] * pair_sim)
+    matched_pairs: list[np.ndarray] = []
+    for n_rows, n_cols, start, size in zip(n_g.tolist(), n_t.tolist(), starts.tolist(), sizes.tolist()):
+        if size:
+            rows, cols = linear_sum_assignment(neg_score[start:start + size].reshape(n_rows, n_cols))
+            matched_pairs.append(start + rows * n_cols + cols)
     match_g: list[np.ndarray] = []
     match_t: list[np.ndarray] = []
-    match_k: list[np.ndarray] = []
-    for g, t, s in zip(gt_ids, tr_ids, sims):
-        if len(g) == 0 or len(t) == 0:
-            continue
-        rows, cols = linear_sum_assignment(-(alignment[g[:, None], t[None, :]] * s))
-        matched_sim = s[rows, cols]
+    k_all = np.zeros(0, dtype=np.int64)
+    if matched_pairs:
+        lengths = [len(p) for p in matched_pairs]
+        matched = np.concatenate(matched_pairs)
+        matched_sim = pair_sim[matched]
         passes = matched_sim[None, :] >= thresholds[:, None]  # (alpha, match)
-        res.loc += (passes * matched_sim[None, :]).sum(axis=1)  # per frame, in this order: float sums
-        match_g.append(g[rows])
-        match_t.append(t[cols])
-        match_k.append(passes.sum(axis=0))
+        located = passes * matched_sim[None, :]
+        bounds = np.cumsum(lengths).tolist()
+        for lo, hi in zip([0, *bounds[:-1]], bounds):
+            res.loc += located[:, lo:hi].sum(axis=1)  # per frame, in this order: float sums
+        k_all = passes.sum(axis=0)
+        match_g, match_t = [pair_gt_id[matched]], [pair_tr_id[matched]]
 
     # TP per alpha: the matches passing it (integer counts, so summing them at once is exact); FN / FP the rest.
-    k_all = np.concatenate(match_k) if match_k else np.zeros(0, dtype=np.int64)
     res.tp += np.bincount(k_all, minlength=n_alpha + 1)[::-1].cumsum()[::-1][1:]
     res.fn += num_gt - res.tp
     res.fp += num_tr - res.tp

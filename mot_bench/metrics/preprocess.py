@@ -72,7 +72,9 @@ class FramePreprocessor:
         """Every frame of GT ∪ ``tracks`` (:func:`frames_to_score`), each as ``self(frame, ids, boxes)`` gives it
         with the frame's tracker rows in id order (the scorer's order). The IoU of every frame's (GT, track) pairs
         is computed in one vectorised call (:func:`~mot_bench.geometry.iou_pairs`: the same arithmetic, element by
-        element, so the values are bit for bit those of the per-frame call)."""
+        element, so the values are bit for bit those of the per-frame call), and the rules are applied to the
+        whole sequence at once (:meth:`_kept_tracks`), frame by frame only where a distractor has a conflict to
+        resolve or a frame has ignore regions."""
         gt = self.gt
         frames = frames_to_score(gt, tracks)
         g_order = np.argsort(gt.frames, kind="stable")  # rows by frame, file order within a frame
@@ -82,22 +84,81 @@ class FramePreprocessor:
         t_lo, t_hi = np.searchsorted(t_frames, frames, "left"), np.searchsorted(t_frames, frames, "right")
         n_gt, n_tr = g_hi - g_lo, t_hi - t_lo
         sizes = n_gt * n_tr
-        # pair p of frame k: GT row g_lo[k] + p // n_tr[k], track row t_lo[k] + p % n_tr[k] (row-major per frame)
         starts = np.cumsum(sizes) - sizes
-        frame_of = np.repeat(np.arange(len(frames)), sizes)
-        local = np.arange(int(sizes.sum())) - starts[frame_of]
-        cols = n_tr[frame_of]
-        g_pos = g_lo[frame_of] + local // np.maximum(cols, 1)
-        t_pos = t_lo[frame_of] + local % np.maximum(cols, 1)
-        ious = iou_pairs(gt.boxes[g_order[g_pos]], tracks.boxes[t_order[t_pos]])
-        t_ids, t_boxes = tracks.ids[t_order], tracks.boxes[t_order]
-        out = []
-        for k, frame in enumerate(frames.tolist()):
-            rows = g_order[g_lo[k]:g_hi[k]]
-            iou = ious[starts[k]:starts[k] + sizes[k]].reshape(n_gt[k], n_tr[k])
-            out.append(self._prepare(frame, rows, gt.boxes[rows], t_ids[t_lo[k]:t_hi[k]], t_boxes[t_lo[k]:t_hi[k]],
-                                     iou))
-        return out
+        # the pairs, row-major per frame: each sorted GT row once per tracker row of its frame (g_pos), and those
+        # tracker rows in order (t_pos); frame_of: the index of the pair's frame in ``frames``
+        row_frame = np.searchsorted(frames, g_frames)
+        per_row = n_tr[row_frame]
+        g_pos = np.repeat(np.arange(len(g_order)), per_row)
+        frame_of = row_frame[g_pos]
+        row_start = np.cumsum(per_row) - per_row  # the first pair of each GT row
+        t_pos = np.arange(int(sizes.sum())) - np.repeat(row_start - t_lo[row_frame], per_row)
+        g_boxes, t_boxes = gt.boxes[g_order], tracks.boxes[t_order]
+        ious = iou_pairs(g_boxes, t_boxes, g_pos, t_pos)
+        g_ids, t_ids = gt.ids[g_order], tracks.ids[t_order]
+        frame_list = frames.tolist()
+        if self._plain:  # nothing to remove or drop: every frame is a view of the sorted rows
+            bounds = zip(frame_list, g_lo.tolist(), g_hi.tolist(), t_lo.tolist(), t_hi.tolist(), starts.tolist(),
+                         sizes.tolist())
+            return [PreparedFrame(frame=f, gt_ids=g_ids[a:b], gt_boxes=g_boxes[a:b], track_ids=t_ids[c:d],
+                                  track_boxes=t_boxes[c:d], iou=ious[p:p + n].reshape(b - a, d - c), removed=0)
+                    for f, a, b, c, d, p, n in bounds]
+        keep = self._kept_tracks(frames, g_order, g_lo, g_hi, t_lo, t_hi, t_boxes, ious, starts, sizes, g_pos,
+                                 t_pos, frame_of)
+        evaluated = gt.evaluated[g_order]
+        pair_kept = evaluated[g_pos] & keep[t_pos]
+        kept_ious = ious[pair_kept]
+        g_eval, t_kept = np.flatnonzero(evaluated), np.flatnonzero(keep)
+        e_lo, e_hi = np.searchsorted(g_eval, g_lo), np.searchsorted(g_eval, g_hi)  # evaluated rows of each frame
+        k_lo, k_hi = np.searchsorted(t_kept, t_lo), np.searchsorted(t_kept, t_hi)  # kept tracker rows
+        n_eval, n_kept = e_hi - e_lo, k_hi - k_lo
+        kept_sizes = n_eval * n_kept
+        kept_starts = np.cumsum(kept_sizes) - kept_sizes
+        eg_ids, eg_boxes = g_ids[g_eval], g_boxes[g_eval]
+        kt_ids, kt_boxes = t_ids[t_kept], t_boxes[t_kept]
+        bounds = zip(frame_list, e_lo.tolist(), e_hi.tolist(), k_lo.tolist(), k_hi.tolist(), kept_starts.tolist(),
+                     kept_sizes.tolist(), (n_tr - n_kept).tolist())
+        return [PreparedFrame(frame=f, gt_ids=eg_ids[a:b], gt_boxes=eg_boxes[a:b], track_ids=kt_ids[c:d],
+                              track_boxes=kt_boxes[c:d], iou=kept_ious[p:p + n].reshape(b - a, d - c), removed=r)
+                for f, a, b, c, d, p, n, r in bounds]
+
+    def _kept_tracks(self, frames: np.ndarray, g_order: np.ndarray, g_lo: np.ndarray, g_hi: np.ndarray,
+                     t_lo: np.ndarray, t_hi: np.ndarray, t_boxes: np.ndarray, ious: np.ndarray, starts: np.ndarray,
+                     sizes: np.ndarray, g_pos: np.ndarray, t_pos: np.ndarray, frame_of: np.ndarray) -> np.ndarray:
+        """Which tracker rows (in the sorted order of :meth:`sequence`) the distractor and ignore-region rules keep.
+
+        Distractors, in the frames where no GT row and no tracker box has two candidate pairs (IoU >= 0.5 - eps):
+        the Hungarian step would match exactly the candidate pairs (each pair's score is > eps, and taking all of
+        them is the only optimum), so a box is removed when its one candidate is a distractor row. The other frames
+        with a distractor are solved one by one, as :meth:`_prepare` does."""
+        gt = self.gt
+        keep = np.ones(len(t_boxes), dtype=bool)
+        distractor = gt.distractor[g_order]
+        if distractor.any() and len(ious):
+            candidate = ious >= DISTRACTOR_IOU - _EPS
+            per_row = np.bincount(g_pos[candidate], minlength=len(g_order))
+            per_box = np.bincount(t_pos[candidate], minlength=len(t_boxes))
+            conflict = np.zeros(len(frames), dtype=bool)
+            conflict[frame_of[candidate & ((per_row[g_pos] > 1) | (per_box[t_pos] > 1))]] = True
+            keep[t_pos[candidate & distractor[g_pos] & ~conflict[frame_of]]] = False
+            running = np.concatenate([[0], np.cumsum(distractor)])
+            has_distractor = running[g_hi] > running[g_lo]
+            for k in np.flatnonzero(conflict & has_distractor).tolist():
+                a, b, c, d = int(g_lo[k]), int(g_hi[k]), int(t_lo[k]), int(t_hi[k])
+                all_iou = ious[starts[k]:starts[k] + sizes[k]].reshape(b - a, d - c)
+                scores = np.where(all_iou < DISTRACTOR_IOU - _EPS, 0.0, all_iou)
+                r, col = linear_sum_assignment(-scores)
+                matched = scores[r, col] > _EPS
+                r, col = r[matched], col[matched]
+                keep[c + col[distractor[a:b][r]]] = False
+        if self._region_rows:
+            for k, frame in enumerate(frames.tolist()):
+                regions = self.regions(frame)
+                c, d = int(t_lo[k]), int(t_hi[k])
+                if len(regions) and d > c:
+                    covered = (ioa_matrix(t_boxes[c:d], regions) >= IGNORE_REGION_COVERAGE - _EPS).any(axis=1)
+                    keep[c:d] &= ~covered
+        return keep
 
     def _prepare(self, frame: int, rows: np.ndarray, gt_boxes: np.ndarray, ids: np.ndarray, boxes: np.ndarray,
                  all_iou: np.ndarray) -> PreparedFrame:
