@@ -5,7 +5,7 @@ import os
 import tempfile
 import zlib
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence as SequenceOf
 
 import numpy as np
 
@@ -21,7 +21,7 @@ def track_colour(track_id: int) -> tuple[int, int, int]:
 
 def draw_frame(
     image: np.ndarray,
-    tracks: Mapping[int, np.ndarray],
+    tracks: Mapping[int, np.ndarray | SequenceOf[float]],  # id -> box x y w h
     gt_boxes: np.ndarray | None = None,
     caption: str = "",
     trails: Mapping[int, np.ndarray] | None = None,

@@ -141,11 +141,25 @@ def test_same_seed_same_detections(walk):
         ({"tracks": {"id": np.array([1]), "box": np.ones((1, 4))},
           "revisions": {"frame": np.array([5]), "id": np.array([1]), "box": np.ones((1, 4)), "keep": np.array([1])}},
          "current frame"),
+        ({"tracks": {"id": np.array([1]), "box": np.ones((1, 4))},
+          "revisions": {"frame": np.array([1]), "id": np.array([1]), "box": np.ones((1, 3)), "keep": np.array([1])}},
+         r"'box' must be numeric with shape \(1, 4\)"),
+        ({"tracks": {"id": np.array([1]), "box": np.ones((1, 4))},
+          "revisions": {"frame": np.array([1]), "id": np.array([1]), "box": np.ones((1, 4)), "keep": np.array([2])}},
+         "'keep' must be 0"),
+        ({"tracks": {"id": np.arange(40, 0, -1), "box": np.ones((40, 4))}}, None),  # many rows: the NumPy checks
+        ({"tracks": {"id": np.r_[np.arange(1, 30), 0], "box": np.ones((30, 4))}}, r"1\.\.2147483647, got 0\.\.29"),
+        ({"tracks": {"id": np.arange(1, 31), "box": np.r_[np.ones((29, 4)), [[1.0, 1.0, 0.0, 1.0]]]}},
+         "box 29 has a non-positive"),
     ],
 )
 def test_invalid_actions_raise_and_score_nothing(walk, action, message):
     env = TrackingEnv(walk, sequences=["walk"])
     env.reset(seed=0)
+    if message is None:  # the valid control case of the many-row checks
+        env.step(action)
+        assert env.result().ids.tolist() == list(range(1, 41))
+        return
     with pytest.raises(ActionError, match=message):
         env.step(action)
     assert env.result().frames.size == 0  # nothing stored
@@ -200,6 +214,15 @@ def test_update_to_action_round_trip():
     assert action["tracks"]["id"].tolist() == [3] and action["revisions"]["keep"].tolist() == [0]
     with pytest.raises(ActionError, match="non-integer"):
         update_to_action(TrackUpdate(tracks=np.array([[1.5, 1, 2, 3, 4]])))
+    for n in (3, 40):  # both sides of actions.SMALL: NaN, infinity and fractions are refused alike
+        for bad in (np.nan, np.inf, 2.5):
+            tracks = np.column_stack([np.arange(1.0, n + 1), np.ones((n, 4))])
+            tracks[n - 1, 0] = bad
+            with pytest.raises(ActionError, match="non-integer track ids"):
+                update_to_action(TrackUpdate(tracks=tracks))
+    empty = update_to_action(TrackUpdate(tracks=np.array([[3, 1.0, 2.0, 3.0, 4.0]])))["revisions"]
+    with pytest.raises(ValueError, match="read-only"):  # the one shared empty value cannot be edited
+        empty["frame"][...] = 1
 
 
 def test_registered_ids_make_envs():
@@ -329,7 +352,7 @@ def test_every_sampled_action_passes_the_check(seed):
 
 
 @settings(max_examples=300, deadline=None)
-@given(boxes=arrays(np.float64, st.tuples(st.integers(1, 6), st.just(4)),
+@given(boxes=arrays(np.float64, st.tuples(st.integers(1, 40), st.just(4)),  # both sides of actions.SMALL
                     elements=st.floats(-500, 500) | st.sampled_from([np.nan, np.inf, -np.inf, 0.0, 320.0, -160.0])))
 def test_box_check_accepts_exactly_the_boxes_inside_the_bounds(boxes):
     from mot_bench.envs.actions import BoxBounds, check_boxes

@@ -207,16 +207,17 @@ class Detections:
         self.boxes = np.asarray(self.boxes, dtype=np.float64).reshape(n, 4)
         self.scores = _as_1d(self.scores, np.float64, n, 1.0)
         self._index = group_rows_by_frame(self.frames)
+        self._table = np.column_stack([self.boxes, self.scores])  # one indexing per frame, not two and a stack
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
 
     def frame(self, frame: int) -> np.ndarray:
-        """The (N, 5) array ``x y w h score`` of ``frame``, in source order."""
+        """The (N, 5) array ``x y w h score`` of ``frame``, in source order (a new array: the caller may edit it)."""
         idx = self._index.get(int(frame))
         if idx is None:
             return np.zeros((0, 5), dtype=np.float64)
-        return np.column_stack([self.boxes[idx], self.scores[idx]])
+        return self._table[idx]
 
 
 @dataclass

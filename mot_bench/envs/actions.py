@@ -6,10 +6,15 @@ environment checks the action (:func:`parse_action`) and stores it; the scorer c
 (:func:`check_frame_tracks`) before matching. Each check lives here once, so a message names the same problem
 the same way wherever it is found, and the fast paths (the common, valid case) stay cheap: the environment runs
 them once per step.
+
+At the few boxes per frame of a typical sequence, a NumPy call costs about a microsecond however small its
+array, which made the checks a third of an episode's time; so arrays of up to :data:`SMALL` rows are checked
+on their ``tolist()`` with plain comparisons (the same answers: NaN fails every comparison), larger ones with
+NumPy.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,11 +22,24 @@ import numpy as np
 from mot_bench.errors import ActionError
 
 MAX_TRACK_ID = 2**31 - 1
+SMALL = 16  # rows up to which a check compares Python floats instead of calling NumPy
 OPTIONAL_TRACK_FIELDS = ("identity", "id_score")
+ACTION_KEYS = frozenset({"tracks", "revisions"})
+REQUIRED_TRACK_KEYS = frozenset({"id", "box"})
+TRACK_KEYS = REQUIRED_TRACK_KEYS | frozenset(OPTIONAL_TRACK_FIELDS)
 REVISION_KEYS = frozenset({"frame", "id", "box", "keep"})
+
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr.flags.writeable = False
+    return arr
+
+
+# The empty revisions of most steps: one shared value (empty, read-only arrays), recognised by identity
 NO_REVISIONS: dict[str, np.ndarray] = {
-    "frame": np.zeros(0, dtype=np.int64), "id": np.zeros(0, dtype=np.int64),
-    "box": np.zeros((0, 4)), "keep": np.zeros(0, dtype=np.int64),
+    "frame": _read_only(np.zeros(0, dtype=np.int64)), "id": _read_only(np.zeros(0, dtype=np.int64)),
+    "box": _read_only(np.zeros((0, 4))), "keep": _read_only(np.zeros(0, dtype=np.int64)),
 }
 
 
@@ -32,6 +50,20 @@ class BoxBounds:
     low: np.ndarray
     high: np.ndarray
     low_open: np.ndarray  # low with w, h >= the smallest float, i.e. w, h > 0 as one >= comparison
+    _limits: tuple[list[float], list[float]] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_limits", (self.low_open.tolist(), self.high.tolist()))
+
+    def contains(self, boxes: np.ndarray) -> bool:
+        """Whether every row of an ``(n, 4)`` float64 array has w, h > 0 and lies within the bounds (NaN: no)."""
+        if len(boxes) > SMALL:
+            return bool((boxes >= self.low_open).all() and (boxes <= self.high).all())
+        (lx, ly, lw, lh), (hx, hy, hw, hh) = self._limits
+        for x, y, w, h in boxes.tolist():
+            if not (lx <= x <= hx and ly <= y <= hy and lw <= w <= hw and lh <= h <= hh):
+                return False
+        return True
 
     @classmethod
     def for_frame(cls, width: int, height: int) -> "BoxBounds":
@@ -49,14 +81,25 @@ def _plain(values: np.ndarray) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=np.float64).reshape(-1)]
 
 
+def value_range(values: np.ndarray) -> tuple[int, int]:
+    """(min, max) of a non-empty 1-D integer array, as Python ints."""
+    if len(values) <= SMALL:
+        as_list = values.tolist()
+        return min(as_list), max(as_list)
+    return int(values.min()), int(values.max())
+
+
 def check_ids(ids: Any, where: str, integral_floats: bool = False, bounded: bool = True) -> np.ndarray:
     """Track ids as a 1-D int64 array; ``integral_floats`` also accepts 3.0 (an ``(M, 5)`` float array's column).
 
     ``bounded``: ids must lie in 1..MAX_TRACK_ID (the environment); the scorer takes any integer.
     """
     arr = np.asarray(ids)
-    if arr.dtype == np.int64 and arr.ndim == 1 and arr.size:  # the common case: two reductions
-        if not bounded or (arr.min() >= 1 and arr.max() <= MAX_TRACK_ID):
+    if arr.dtype == np.int64 and arr.ndim == 1 and arr.size:  # the common case
+        if not bounded:
+            return arr
+        low, high = value_range(arr)
+        if low >= 1 and high <= MAX_TRACK_ID:
             return arr
     if arr.size == 0:
         return np.zeros(0, dtype=np.int64)
@@ -79,8 +122,7 @@ def check_boxes(boxes: Any, where: str, n: int, bounds: BoxBounds | None = None)
     """Boxes as an ``(n, 4)`` float64 array ``x y w h``: finite and, with ``bounds``, w, h > 0 and inside them."""
     arr = np.asarray(boxes)
     if bounds is not None and arr.dtype == np.float64 and arr.shape == (n, 4) and n:
-        # the common case, two passes: NaN fails both comparisons, and w, h >= the smallest float means > 0
-        if (arr >= bounds.low_open).all() and (arr <= bounds.high).all():
+        if bounds.contains(arr):  # the common case: NaN fails the comparisons, w, h >= the smallest float means > 0
             return arr
     if arr.size == 0 and n == 0:
         return np.zeros((0, 4), dtype=np.float64)
@@ -162,10 +204,9 @@ def check_labels(tracks: dict[str, Any], n: int, known_identities: np.ndarray | 
 
 def check_revisions(revisions: Any, frame: int, bounds: BoxBounds) -> np.ndarray | None:
     """Revision rows ``frame id x y w h keep`` (K, 7) for frames 1..``frame``, or None when there are none."""
-    if revisions is None or (isinstance(revisions, dict) and np.size(revisions.get("id", 1)) == 0
-                             and set(revisions) == REVISION_KEYS):
+    if revisions is None or revisions is NO_REVISIONS:
         return None
-    if not isinstance(revisions, dict) or set(revisions) != REVISION_KEYS:
+    if not isinstance(revisions, dict) or revisions.keys() != REVISION_KEYS:
         raise ActionError("action['revisions'] must be a dict with the keys 'frame', 'id', 'box', 'keep'")
     r_ids = check_ids(revisions["id"], "revisions")
     r_frames = np.asarray(revisions["frame"])
@@ -177,16 +218,22 @@ def check_revisions(revisions: Any, frame: int, bounds: BoxBounds) -> np.ndarray
         return None
     if r_frames.dtype.kind not in "iu" or r_keep.dtype.kind not in "iub":
         raise ActionError("revisions: 'frame' and 'keep' must be integers")
-    r_frames = r_frames.astype(np.int64).reshape(-1)
-    r_keep = r_keep.astype(np.int64).reshape(-1)
-    if np.any((r_frames < 1) | (r_frames > frame)):
-        raise ActionError(f"revisions: frames must be in 1..{frame} (the current frame), got "
-                          f"{int(r_frames.min())}..{int(r_frames.max())}")
-    if np.any((r_keep != 0) & (r_keep != 1)):
+    r_frames = r_frames.astype(np.int64, copy=False).reshape(-1)
+    r_keep = r_keep.astype(np.int64, copy=False).reshape(-1)
+    low, high = value_range(r_frames)
+    if low < 1 or high > frame:
+        raise ActionError(f"revisions: frames must be in 1..{frame} (the current frame), got {low}..{high}")
+    low, high = value_range(r_keep)
+    if low < 0 or high > 1:
         raise ActionError("revisions: 'keep' must be 0 (delete) or 1 (set)")
-    r_boxes = np.asarray(revisions["box"], dtype=np.float64).reshape(n, 4)
-    kept = r_keep == 1
-    check_boxes(r_boxes[kept], "revisions", int(kept.sum()), bounds)
+    r_boxes = np.asarray(revisions["box"])
+    if r_boxes.dtype.kind not in "fiu" or r_boxes.size != 4 * n:
+        raise ActionError(f"revisions: 'box' must be numeric with shape ({n}, 4), got {r_boxes.dtype} "
+                          f"{np.shape(revisions['box'])}")
+    r_boxes = r_boxes.astype(np.float64, copy=False).reshape(n, 4)
+    if high:  # some rows set a box: those boxes must be valid
+        kept = r_keep == 1
+        check_boxes(r_boxes[kept], "revisions", int(kept.sum()), bounds)
     return np.column_stack([r_frames, r_ids, r_boxes, r_keep]).astype(np.float64)
 
 
@@ -204,12 +251,11 @@ def parse_action(action: Any, frame: int, bounds: BoxBounds, known_identities: n
     """Check an environment action (see :mod:`mot_bench.envs.tracking`); raises ActionError naming the problem."""
     if not isinstance(action, dict) or "tracks" not in action:
         raise ActionError("action must be a dict with a 'tracks' entry ({'id': (N,), 'box': (N, 4)})")
-    extra = set(action) - {"tracks", "revisions"}
-    if extra:
+    if not action.keys() <= ACTION_KEYS:
+        extra = set(action) - ACTION_KEYS
         raise ActionError(f"action has unknown entries {sorted(extra)}; expected 'tracks' and 'revisions'")
     tracks = action["tracks"]
-    if (not isinstance(tracks, dict) or not {"id", "box"} <= set(tracks)
-            or not set(tracks) <= {"id", "box", *OPTIONAL_TRACK_FIELDS}):
+    if not isinstance(tracks, dict) or not REQUIRED_TRACK_KEYS <= tracks.keys() <= TRACK_KEYS:
         optional = " (and optionally 'identity', 'id_score')" if known_identities is not None else ""
         raise ActionError(f"action['tracks'] must be a dict with exactly the keys 'id' and 'box'{optional}")
     ids = check_ids(tracks["id"], "tracks")
@@ -222,6 +268,10 @@ def parse_action(action: Any, frame: int, bounds: BoxBounds, known_identities: n
 # --- a tracker's update -> an action ---------------------------------------------------------------
 
 def _as_int(values: np.ndarray, what: str) -> np.ndarray:
+    if len(values) <= SMALL:
+        if not all(v.is_integer() for v in values.tolist()):  # False for NaN, infinity and fractions
+            raise ActionError(f"tracker returned non-integer {what}")
+        return values.astype(np.int64)
     as_int = values.astype(np.int64)
     if (as_int != values).any():  # NaN, infinity and fractions all differ from their integer cast
         raise ActionError(f"tracker returned non-integer {what}")
@@ -249,7 +299,9 @@ def update_to_action(update: Any) -> dict[str, Any]:
             action["tracks"]["id_score"] = _per_track(update.id_score, len(tracks), "id_score")
     elif update.id_score is not None:
         raise ActionError("tracker returned id_score without identity")
-    rev = np.asarray(update.revisions, dtype=np.float64).reshape(-1, 7)
+    rev = update.revisions
+    if not (isinstance(rev, np.ndarray) and rev.size == 0):
+        rev = np.asarray(rev, dtype=np.float64).reshape(-1, 7)
     if len(rev) == 0:
         action["revisions"] = NO_REVISIONS
         return action

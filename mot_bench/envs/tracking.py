@@ -119,13 +119,15 @@ class TrackingEnv(gym.Env):
         else:
             self.detector, self.detector_params, self.detector_name = detector, dict(detector_params or {}), _name_of(detector)
         self.with_frames = bool(with_frames)
+        self._detector_needs_frames = bool(getattr(self.detector, "needs_frames", False))
+        self._needs_pixels = self.with_frames or self._detector_needs_frames
         self.max_id_gap = max_id_gap
         if reward_mode not in ("frame", "episode"):
             raise ConfigError(f"reward_mode {reward_mode!r}: expected 'frame' or 'episode'")
         self.reward_mode = reward_mode
         self.known_identities = gallery_array(known_identities)
         seqs = [self.dataset[n] for n in self.sequence_names]
-        if self.with_frames or getattr(self.detector, "needs_frames", False):
+        if self._needs_pixels:
             missing = [s.name for s in seqs if not s.has_frames]
             if missing:
                 raise ConfigError(
@@ -141,9 +143,33 @@ class TrackingEnv(gym.Env):
         self._width, self._height = width, height
         self._bounds = BoxBounds.for_frame(width, height)
 
-        self.observation_space = observation_space(width, height, longest, self.with_frames)
-        self.action_space = action_space(self._bounds, longest, self.known_identities)
+        self._longest = longest
+        self._observation_space: gym.spaces.Dict | None = None  # built on first use (see the properties below)
+        self._action_space: TrackActionSpace | None = None
         self._seq: Sequence | None = None
+        self._tracks: Tracks | None = None  # result(), kept until the next step or reset
+
+    # The spaces are built when first read (gym.make's checker, check_env, an agent): building them costs 1-3 ms,
+    # which a run that plays one video per environment never needs.
+    @property  # type: ignore[override]
+    def observation_space(self) -> gym.spaces.Dict:
+        if self._observation_space is None:
+            self._observation_space = observation_space(self._width, self._height, self._longest, self.with_frames)
+        return self._observation_space
+
+    @observation_space.setter
+    def observation_space(self, value: gym.spaces.Dict) -> None:
+        self._observation_space = value
+
+    @property  # type: ignore[override]
+    def action_space(self) -> TrackActionSpace:
+        if self._action_space is None:
+            self._action_space = action_space(self._bounds, self._longest, self.known_identities)
+        return self._action_space
+
+    @action_space.setter
+    def action_space(self, value: TrackActionSpace) -> None:
+        self._action_space = value
 
     # --- episode bookkeeping -------------------------------------------------------------------------
 
@@ -182,7 +208,8 @@ class TrackingEnv(gym.Env):
         self.detector.reset(seq, self._detector_seed)
         self._length = self._episode_length(seq)
         self._t = 1
-        self._result: dict[int, dict[int, np.ndarray]] = {}
+        self._result: dict[int, dict[int, list[float]]] = {}  # frame -> id -> box x y w h
+        self._tracks = None
         self._labels: dict[tuple[int, int], tuple[int, float]] = {}  # (frame, id) -> (identity, id_score)
         self._last_seen: dict[int, int] = {}
         self._revised = False
@@ -211,10 +238,9 @@ class TrackingEnv(gym.Env):
 
     def _observe(self) -> dict[str, Any]:
         t = min(self._t, self._length)
-        need_pixels = self.with_frames or getattr(self.detector, "needs_frames", False)
-        image = self._decode(t) if need_pixels else None
+        image = self._decode(t) if self._needs_pixels else None
         self._last_frame_image = image
-        dets = np.asarray(self.detector.detect(t, image if getattr(self.detector, "needs_frames", False) else None),
+        dets = np.asarray(self.detector.detect(t, image if self._detector_needs_frames else None),
                           dtype=np.float64).reshape(-1, 5)
         obs: dict[str, Any] = {}
         if self.with_frames:
@@ -245,13 +271,16 @@ class TrackingEnv(gym.Env):
         ids, boxes, rev, labels = parsed.ids, parsed.boxes, parsed.revisions, parsed.labels
         self._check_id_reuse(ids)
         t = self._t
+        self._tracks = None
         id_list = ids.tolist()
-        # rows of a copy: a tracker that later reuses its own array in place cannot change what was scored
-        self._result[t] = dict(zip(id_list, np.array(boxes, dtype=np.float64)))
+        # boxes as lists (a copy: a tracker that later reuses its own array in place cannot change what was scored;
+        # one tolist() costs less than an array copy and a view per row)
+        self._result[t] = dict(zip(id_list, boxes.tolist()))
         if labels is not None:
             for i, identity, score in zip(id_list, labels[0].tolist(), labels[1].tolist()):
                 self._labels[(t, i)] = (int(identity), float(score))
-        self._last_seen.update(dict.fromkeys(id_list, t))
+        if self.max_id_gap is not None:
+            self._last_seen.update(dict.fromkeys(id_list, t))
         if rev is not None and len(rev):
             self._apply_revisions(rev)
         reward = 0.0
@@ -289,7 +318,7 @@ class TrackingEnv(gym.Env):
                 self._revised = True
             tracks = self._result.setdefault(frame, {})
             if keep:
-                tracks[tid] = np.array([x, y, w, h])
+                tracks[tid] = [x, y, w, h]
             else:
                 tracks.pop(tid, None)
                 self._labels.pop((frame, tid), None)
@@ -329,7 +358,14 @@ class TrackingEnv(gym.Env):
         return identity, np.array([p[1] for p in pairs], dtype=np.float64)
 
     def result(self) -> Tracks:
-        """The tracks reported so far (revisions applied), ordered by frame then id."""
+        """The tracks reported so far (revisions applied), ordered by frame then id (the same object until the next
+        step or reset: the final metrics and a run's result file read it once between them)."""
+        if self._tracks is not None:
+            return self._tracks
+        self._tracks = self._build_result()
+        return self._tracks
+
+    def _build_result(self) -> Tracks:
         frames, ids, boxes = [], [], []
         for frame in sorted(self._result):
             for tid, box in sorted(self._result[frame].items()):

@@ -19,7 +19,7 @@ from mot_bench.envs.actions import update_to_action
 from mot_bench.errors import ActionError, ConfigError, MotBenchError, PluginError
 from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
 from mot_bench.protocol import Cell
-from mot_bench.tracker import TrackerAdapter, detector_mismatch, missing_detector_methods
+from mot_bench.tracker import TrackerAdapter, TrackUpdate, detector_mismatch, missing_detector_methods
 
 
 class TrackerTimeout(Exception):
@@ -66,14 +66,19 @@ class TrackerAgent:
             self.tracker.reset(SequenceInfo(**info["sequence_info"]))
 
     def act(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
-        frame = obs.get("frame")
+        if self.frame_budget is None:  # no timer to arm: the common case skips the context manager's cost
+            return update_to_action(self._update(obs, info))
         with time_budget(self.frame_budget):
-            update = self.tracker.update(obs["detections"], frame)
-            if info.get("last_frame"):
-                final = self.tracker.finish()
-                if final is not None:
-                    update = update.merged(final)
+            update = self._update(obs, info)
         return update_to_action(update)
+
+    def _update(self, obs: dict[str, Any], info: dict[str, Any]) -> TrackUpdate:
+        update = self.tracker.update(obs["detections"], obs.get("frame"))
+        if info.get("last_frame"):
+            final = self.tracker.finish()
+            if final is not None:
+                update = update.merged(final)
+        return update
 
 
 @dataclass
