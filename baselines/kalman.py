@@ -72,7 +72,7 @@ def update_observed_prefix(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, R: 
     else:
         S = PHt[:, :m, :].copy()
         S.reshape(-1, m * m)[:, :: m + 1] += r_diagonal
-    K = np.linalg.solve(S, PHt.transpose(0, 2, 1)).transpose(0, 2, 1)
+    K = _solve(S, PHt.transpose(0, 2, 1)).transpose(0, 2, 1)
     innovation = z - mean[:, :m]  # z - mean @ H.T
     mean = mean + np.einsum("nij,nj->ni", K, innovation)
     KH = np.zeros((cov.shape[0], d, d))
@@ -82,6 +82,24 @@ def update_observed_prefix(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, R: 
     cov = I_KH @ cov @ I_KH.transpose(0, 2, 1) + KR @ K.transpose(0, 2, 1)
     return mean, cov
 
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve`` of stacked float64 systems through the LAPACK gufunc it calls, without its Python-side
+    checks and error-state context (~5 us a call, 2 % of a ByteTrack frame at MOT15 density): the same routine,
+    so the same bits. S = P[:m, :m] + R is positive definite (R > 0) for finite states, the case the checks are for
+    never arises; a NaN state gives NaN gains either way. Falls back to ``np.linalg.solve`` where NumPy lacks the
+    gufunc."""
+    if _GESV is None:
+        return np.linalg.solve(a, b)
+    return _GESV(a, b, signature="dd->d")
+
+
+try:
+    from numpy.linalg import _umath_linalg
+
+    _GESV = _umath_linalg.solve
+except (ImportError, AttributeError):  # pragma: no cover - NumPy without the private module
+    _GESV = None
 
 _EYES: dict[int, np.ndarray] = {}
 
@@ -155,6 +173,10 @@ class ByteTrackBoxModel:
     dim_x, dim_z = 8, 4
     std_weight_position = 1.0 / 20
     std_weight_velocity = 1.0 / 160
+    _p, _v = std_weight_position, std_weight_velocity
+    _PREDICT_WEIGHTS = np.array([_p, _p, 0.0, _p, _v, _v, 0.0, _v])  # made once: an array per call cost ~1 us
+    _UPDATE_WEIGHTS = np.array([_p, _p, 0.0, _p])
+    del _p, _v
 
     def __init__(self) -> None:
         F = np.eye(8)
@@ -188,10 +210,10 @@ class ByteTrackBoxModel:
         out[:, :: d + 1] = variances
         return out.reshape(n, d, d)
 
-    def _scaled_std(self, h: np.ndarray, weights: tuple[float, ...], constants: dict[int, float]) -> np.ndarray:
+    def _scaled_std(self, h: np.ndarray, weights: np.ndarray, constants: dict[int, float]) -> np.ndarray:
         """Columns ``weight * h`` (``weight`` times each height, as ``std_weight_position * h`` computes it) with
         the constant columns set: the noise standard deviations of ``kalman_filter.py`` in one product."""
-        std = h[:, None] * np.array(weights)
+        std = h[:, None] * weights
         for col, value in constants.items():
             std[:, col] = value
         return std
@@ -206,8 +228,8 @@ class ByteTrackBoxModel:
         return mean, self._diag(std)
 
     def predict(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p, v = self.std_weight_position, self.std_weight_velocity  # std: p h, p h, 1e-2, p h, v h, v h, 1e-5, v h
-        q = np.square(self._scaled_std(mean[:, 3], (p, p, 0.0, p, v, v, 0.0, v), {2: 1e-2, 6: 1e-5}))
+        # std: p h, p h, 1e-2, p h, v h, v h, 1e-5, v h
+        q = np.square(self._scaled_std(mean[:, 3], self._PREDICT_WEIGHTS, {2: 1e-2, 6: 1e-5}))
         return predict_constant_velocity(mean, cov, q, slice(0, 4), slice(4, 8))
 
     def update(self, mean: np.ndarray, cov: np.ndarray, xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,6 +237,6 @@ class ByteTrackBoxModel:
 
     def update_z(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`update` with the measurements already as ``(N, 4) cx cy a h``."""
-        p = self.std_weight_position  # measurement noise scales with the predicted height (``project``)
-        variances = np.square(self._scaled_std(mean[:, 3], (p, p, 0.0, p), {2: 1e-1}))
+        # measurement noise scales with the predicted height (``project``)
+        variances = np.square(self._scaled_std(mean[:, 3], self._UPDATE_WEIGHTS, {2: 1e-1}))
         return update_observed_prefix(mean, cov, z, None, variances)
