@@ -5,7 +5,8 @@ Run: ``python -m pytest benchmarks/bench_run.py``. Each case is the command a us
 built first, outside the timing). Ratios measured in the same run:
 
 - ``metrics_share`` - seconds to score the run's result files (:func:`~mot_bench.metrics.evaluate_sequence`
-  per video, what the environment does once at the end of an episode) over the run's wall time;
+  per video, what the environment does once at the end of an episode) over the run's wall time, the best of
+  each over ``ROUNDS`` repetitions;
 - ``workers_speedup`` - the same run with ``--workers 1`` over ``--workers 2`` (V-IOU: it decodes / renders
   frames, so cells dominate the run), numbers asserted equal.
 """
@@ -25,6 +26,9 @@ from mot_bench.data.specs import load_dataset
 from mot_bench.metrics import evaluate_sequence
 
 TRACKERS = ("iou", "viou", "sort", "bytetrack", "vmf")
+# runs of a few seconds are repeated and the best of each side kept (one timing of a 0.3 s scoring on a shared
+# machine moved the share by half); V-IOU's and vMF's minute-long runs once
+ROUNDS = {"iou": 3, "sort": 3, "bytetrack": 3}
 WORKERS_TRACKER = "viou"
 
 
@@ -67,10 +71,13 @@ def scoring_seconds(dataset, out: Path) -> float:
 
 @pytest.mark.parametrize("tracker", TRACKERS)
 def test_whole_run(benchmark, dataset, tmp_path, tracker: str) -> None:
+    """The share is the best scoring time over the best run time, each side repeated ``ROUNDS`` times alike."""
     out = tmp_path / tracker
-    seconds = benchmark.pedantic(run_command, args=(tracker, out), rounds=1, iterations=1)
-    metrics = scoring_seconds(dataset, out)
-    benchmark.extra_info.update(run_s=seconds, metrics_s=metrics, metrics_share=metrics / seconds)
+    rounds = ROUNDS.get(tracker, 1)
+    seconds = min([benchmark.pedantic(run_command, args=(tracker, out), rounds=1, iterations=1)]
+                  + [run_command(tracker, tmp_path / f"{tracker}-{k}") for k in range(1, rounds)])  # fresh folders
+    metrics = min(scoring_seconds(dataset, out) for _ in range(rounds))
+    benchmark.extra_info.update(run_s=seconds, metrics_s=metrics, metrics_share=metrics / seconds, rounds=rounds)
 
 
 def test_workers_speedup(benchmark, dataset, tmp_path) -> None:

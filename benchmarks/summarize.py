@@ -23,10 +23,10 @@ RATIO_HINTS = ("ratio", "speedup", "_over_", "per_second", "fps", "share", "expo
 # Why a target can be missed on this machine, as measured (shown beside a target that is not met).
 GAP_NOTES = {
     "env": "the environment checks every action a tracker sends (integer ids in range, no duplicates, finite boxes "
-           "inside the frame's allowed range, revisions) and builds the observation and info dicts, ~50-70 us per "
-           "frame; the direct loop checks nothing, and with scoring now ~4x faster the loop it is compared with "
-           "costs only ~150 us per frame at PETS09 density (IOU ~40 us, scoring ~100 us), so that fixed cost is "
-           "a third of it (with version 1's scoring, 1.03)",
+           "inside the frame's allowed range, revisions), converts the tracker's update into that action and builds "
+           "the observation and info dicts: ~15 us per frame (65 us before this was tuned), against a direct loop "
+           "of ~100 us per frame at PETS09 density (IOU ~25 us, scoring ~70 us) that checks nothing; the faster "
+           "scoring gets, the larger that fixed cost's share (with version 1's scoring the ratio was 1.03)",
     "iou": "below ~10 detections per frame the reference's whole frame costs 10-35 us (a few dozen IoU calls of "
            "~1 us); ours is plain Python there too (iou_matrix's arithmetic written out, no numpy in the greedy "
            "pick), but an online tracker also pays a fixed ~3-5 us per frame that the offline reference does not: "
@@ -44,9 +44,9 @@ GAP_NOTES = {
                    "its plug-ins (~0.04 s), checks every action and scores its result (CLEAR, identity and HOTA, "
                    "~0.1 s on PETS09-S2L1); the bare loop does none of these, and its whole process is ~0.35 s of CPU",
     "vmf": "the per-frame cost is the CNN embedding of every detection (conv2d, ~95% of the tracker's time)",
-    "metrics": "scoring a result (preprocessing, CLEAR, identity and HOTA; HOTA about 40 %) costs ~0.1 ms per frame "
-               "at the synthetic benchmark's density, against a whole run of a few tenths of a millisecond per frame "
-               "for IOU, SORT and ByteTrack (start-up and the dataset load included)",
+    "metrics": "scoring a result (preprocessing, CLEAR, identity and HOTA) costs ~0.12 ms per frame at the "
+               "synthetic benchmark's density, against a whole run of about a millisecond per frame for IOU, SORT "
+               "and ByteTrack (start-up and the dataset load included)",
     "frames": "cost per frame should not grow with sequence length",
     "people": "a growth exponent above 2 means worse than quadratic in people per frame",
     "detector": "the network's convolutions at stride 4 on the whole padded frame are nearly all of the time",
