@@ -186,3 +186,41 @@ def test_fold_summary_is_mean_and_sample_std_and_none_where_a_fold_lacks_a_value
     assert out["AP"] == pytest.approx(0.7) and out["AP_std"] == pytest.approx(np.std([0.6, 0.8], ddof=1))
     assert out["AP_small"] is None and out["fps"] == pytest.approx(25.0)
     assert "AP_std" not in summarise({"fold0": folds["fold0"]})
+
+
+# --- the detection cache's code digest --------------------------------------------------------------------------
+
+def test_code_digest_ignores_the_trainer_and_follows_the_box_code(tmp_path, monkeypatch):
+    """Editing train.py (or another training / scoring module) keeps the cached boxes; editing decoding makes them
+    again. The excluded modules exist, and none of them is imported by the modules that make boxes."""
+    import ast
+    import shutil
+    from pathlib import Path
+
+    import mot_bench
+    from mot_bench.detection import cache
+
+    package = Path(mot_bench.__file__).resolve().parent
+    for name in cache.TRAINING_AND_SCORING_MODULES:
+        assert (package / "detection" / name).is_file(), name
+    box_modules = {p.stem for p in (package / "detection").glob("*.py")} - {
+        Path(n).stem for n in cache.TRAINING_AND_SCORING_MODULES}
+    for path in [*(package / "detection").glob("*.py"), *(package / "detectors").glob("*.py")]:
+        if path.parent.name == "detection" and path.stem not in box_modules:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                imported = {node.module.rsplit(".", 1)[-1]} | {a.name for a in node.names}
+                if node.module.startswith("mot_bench.detection"):
+                    left_out = {Path(n).stem for n in cache.TRAINING_AND_SCORING_MODULES}
+                    assert not imported & left_out, f"{path.name} imports a module the digest leaves out: {node.module}"
+
+    copy = tmp_path / "mot_bench"
+    for sub in ("detection", "detectors"):
+        shutil.copytree(package / sub, copy / sub)
+    monkeypatch.setattr(mot_bench, "__file__", str(copy / "__init__.py"))
+    before = cache.code_digest()
+    (copy / "detection" / "train.py").write_text((copy / "detection" / "train.py").read_text() + "\n# edited\n")
+    assert cache.code_digest() == before
+    (copy / "detection" / "decode.py").write_text((copy / "detection" / "decode.py").read_text() + "\n# edited\n")
+    assert cache.code_digest() != before

@@ -29,14 +29,22 @@ def _digest(items: Any) -> str:
     return hashlib.sha256(json.dumps(items, sort_keys=True).encode()).hexdigest()[:16]
 
 
+# Modules of mot_bench.detection that train or score a detector and never touch the boxes it makes: editing them must
+# not make every fold's boxes again (a change to train.py once cost a board regeneration ten minutes of detection)
+TRAINING_AND_SCORING_MODULES = frozenset({"train.py", "loss.py", "targets.py", "ema.py", "data.py",
+                                          "plots.py", "board.py", "onnx_export.py"})
+
+
 def code_digest() -> str:
-    """A hash of the code that makes boxes (the ``mot_bench.detection`` and ``mot_bench.detectors`` sources), so a
-    change of decoding or of a detector makes the files again, while committing a checkpoint does not."""
+    """A hash of the code that makes boxes (the ``mot_bench.detection`` and ``mot_bench.detectors`` sources but
+    :data:`TRAINING_AND_SCORING_MODULES`), so a change of decoding or of a detector makes the files again, while
+    committing a checkpoint or changing the trainer does not (new weights make a fold's files again by their hash)."""
     import mot_bench
 
     root = Path(mot_bench.__file__).resolve().parent
+    sources = [p for p in (root / "detection").glob("*.py") if p.name not in TRAINING_AND_SCORING_MODULES]
     h = hashlib.sha256()
-    for path in sorted([*(root / "detection").glob("*.py"), *(root / "detectors").glob("*.py")]):
+    for path in sorted([*sources, *(root / "detectors").glob("*.py")]):
         h.update(path.name.encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]
 
