@@ -2,11 +2,12 @@
 ``--detector centernet`` picks for a cell's fold."""
 from __future__ import annotations
 
-import json
 
 import pytest
 
-from mot_bench.detection.checkpoint import MODELS_DIR, committed_path, load_detector
+from checkpoint_checks import assert_complete_detector_checkpoint
+
+from mot_bench.detection.checkpoint import MODELS_DIR, committed_path
 from mot_bench.detectors.centernet import CenterNetDetector
 
 FOLDS = sorted(int(p.name[4:]) for p in (MODELS_DIR / "centernet").glob("fold*") if (p / "config.json").is_file())
@@ -16,13 +17,6 @@ FOLDS = sorted(int(p.name[4:]) for p in (MODELS_DIR / "centernet").glob("fold*")
 @pytest.mark.parametrize("fold", FOLDS)
 def test_committed_checkpoint_is_complete_and_small(fold):
     path = committed_path("centernet", fold)
-    assert (path / "model.pt").stat().st_size <= 5 * 1024 * 1024
-    model, config = load_detector(path)
-    assert config["fold"] == fold and config["dataset"] == "synthetic"
-    assert config["command"].startswith(f"mot-bench train --model detector --dataset synthetic --fold {fold} ")
-    history = json.loads((path / "history.json").read_text())
-    best = max(history, key=lambda h: (h["AP"], h["epoch"]))
-    assert config["best_epoch"] == best["epoch"] and config["validation"]["AP"] == best["AP"]
-    assert not (path / "resume.pt").exists() and not (path / "best.pt").exists()
+    assert_complete_detector_checkpoint(path, fold)
     det = CenterNetDetector(fold=fold)
     assert det.path == path
