@@ -1,0 +1,112 @@
+"""Re-check, on fold 0's validation split, the choices the tracking-learned board made for the 24-epoch detector.
+
+The board's notes (leaderboards/methods.json) fix four numbers from fold 0's validation split: the boxes' score
+threshold (the detector's best F1), V-IOU's sigma_h, ByteTrack's track_thresh (on all boxes) and Tracktor's sigma.
+They were chosen on the committed 24-epoch checkpoint's boxes; this script measures the same grids on the
+48-epoch fold-0 checkpoint's boxes so that the promotion can keep or change each choice by the same rule.
+
+Every number comes from the project's own commands (`mot-bench detect`, `mot-bench run`); runs already finished in
+WORK are reused (`mot-bench run` resumes a run of the same configuration). Writes validation-sweep.md beside
+this file. Usage::
+
+    python experiments/detector-48-epochs/validation_sweep.py [--work runs/det-e48-sweep] [--no-tracktor]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+CHECKPOINT = HERE / "fold0"
+SPLIT = ["--split", "validation", "--fold", "0"]
+THRESHOLDS = [0.2, 0.25, 0.28, 0.3, 0.32, 0.35, 0.38, 0.4, 0.45, 0.5]  # the board's F1 grid, with 0.38 added
+SIGMA_H = [0.4, 0.5, 0.6, 0.8]  # V-IOU: the board's grid and the default
+TRACK_THRESH = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5]  # ByteTrack on all boxes: the board's grid, 0.35, the default
+TRACKTOR_SIGMA = [0.2, 0.3, 0.4, 0.5]  # Tracktor sigma_active = sigma_new: the board's grid
+
+
+def mot_bench(*args: str) -> str:
+    done = subprocess.run(["mot-bench", *args], capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"validation_sweep: mot-bench {' '.join(args)} failed: {done.stderr.strip().splitlines()[-1:]}")
+    return done.stdout
+
+
+def detect_boxes(work: Path) -> Path:
+    """The checkpoint's boxes on the split (detected once), as det files replayable with --detector file."""
+    out = work / "boxes"
+    if not (out / "metrics.json").is_file():
+        mot_bench("detect", "--detector", "centernet", "--detector-param", f"model={CHECKPOINT}", *SPLIT,
+                  "--output", str(out), "--no-progress")
+    return out / "fold0"
+
+
+def f1_rows(boxes: Path) -> list[tuple[float, float, float, float]]:
+    rows = []
+    for t in THRESHOLDS:
+        d = json.loads(mot_bench("detect", "--detector", "file", "--detector-param", f"path={boxes}",
+                                 "--detector-param", f"min_score={t}", *SPLIT, "--json", "--no-progress"))
+        p, r = d["Precision"], d["Recall"]
+        rows.append((t, p, r, 2 * p * r / (p + r)))
+    return rows
+
+
+def track(work: Path, name: str, *args: str) -> dict[str, float]:
+    out = work / "runs" / name
+    mot_bench("run", *SPLIT, *args, "--quiet", "--output", str(out))
+    return json.loads((out / "metrics.json").read_text())["combined"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, default=Path("runs/det-e48-sweep"), help="where runs are kept")
+    parser.add_argument("--no-tracktor", action="store_true", help="skip Tracktor's sweep (live detector: slow)")
+    opts = parser.parse_args()
+    boxes = detect_boxes(opts.work)
+    f1 = f1_rows(boxes)
+    best_t = max(f1, key=lambda row: row[3])[0]
+    replay = ["--detector", "file", "--detector-param", f"path={boxes}"]
+    cases: list[tuple[str, str, list[str]]] = []
+    for t in sorted({0.3, best_t}):
+        at = [*replay, "--detector-param", f"min_score={t}"]
+        cases += [(f"boxes >= {t}", "IOU", ["--tracker", "iou", *at]),
+                  (f"boxes >= {t}", "SORT", ["--tracker", "sort", *at]),
+                  (f"boxes >= {t}", "ByteTrack", ["--tracker", "bytetrack", *at])]
+        cases += [(f"boxes >= {t}", f"V-IOU sigma_h={s}", ["--tracker", "viou", *at, "--param", f"sigma_h={s}"])
+                  for s in SIGMA_H]
+    cases += [("all boxes", f"ByteTrack track_thresh={th}", ["--tracker", "bytetrack", *replay,
+                                                              "--param", f"track_thresh={th}"])
+              for th in TRACK_THRESH]
+    if not opts.no_tracktor:
+        cases += [("live detector", f"Tracktor sigma={s}",
+                   ["--tracker", "tracktor", "--detector", "centernet", "--detector-param", f"model={CHECKPOINT}",
+                    "--param", f"sigma_active={s}", "--param", f"sigma_new={s}"]) for s in TRACKTOR_SIGMA]
+    results = []
+    for boxes_label, method, args in cases:
+        name = f"{method}-{boxes_label}".replace(" ", "_").replace(">=", "ge").replace("=", "")
+        m = track(opts.work, name, *args)
+        results.append((boxes_label, method, m))
+        print(f"{boxes_label:16s} {method:30s} MOTA {100 * m['MOTA']:.1f} IDF1 {100 * m['IDF1']:.1f} "
+              f"HOTA {100 * m['HOTA']:.1f}", flush=True)
+    lines = ["# Fold 0 validation split, 48-epoch fold-0 checkpoint", "",
+             "Written by `python experiments/detector-48-epochs/validation_sweep.py`.", "",
+             "| score threshold | Precision | Recall | F1 |", "|---|---|---|---|"]
+    lines += [f"| {t} | {100 * p:.2f} | {100 * r:.2f} | {f:.4f}{' (best)' if t == best_t else ''} |"
+              for t, p, r, f in f1]
+    lines += ["", "| boxes | tracker | MOTA | IDF1 | HOTA |", "|---|---|---|---|---|"]
+    lines += [f"| {b} | {meth} | {100 * m['MOTA']:.1f} | {100 * m['IDF1']:.1f} | {100 * m['HOTA']:.1f} |"
+              for b, meth, m in results]
+    if opts.no_tracktor:
+        lines += ["", "Tracktor's sweep was not run (--no-tracktor)."]
+    target = HERE / "validation-sweep.md"
+    tmp = target.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(target)
+    print(f"wrote {target}")
+
+
+if __name__ == "__main__":
+    main()
