@@ -31,7 +31,8 @@ TRACKTOR_SIGMA = [0.2, 0.3, 0.4, 0.5]  # Tracktor sigma_active = sigma_new: the 
 def mot_bench(*args: str) -> str:
     done = subprocess.run(["mot-bench", *args], capture_output=True, text=True)
     if done.returncode != 0:
-        sys.exit(f"validation_sweep: mot-bench {' '.join(args)} failed: {done.stderr.strip().splitlines()[-1:]}")
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        sys.exit(f"validation_sweep: mot-bench {' '.join(args)} failed (exit {done.returncode}): {last}")
     return done.stdout
 
 
