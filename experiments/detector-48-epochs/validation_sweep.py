@@ -14,6 +14,7 @@ this file. Usage::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import subprocess
 import sys
@@ -39,9 +40,12 @@ def mot_bench(*args: str) -> str:
 def detect_boxes(work: Path) -> Path:
     """The checkpoint's boxes on the split (detected once), as det files replayable with --detector file."""
     out = work / "boxes"
-    if not (out / "metrics.json").is_file():
+    stamp = out / "checkpoint.sha256"  # boxes of another checkpoint must not be reused
+    digest = hashlib.sha256((CHECKPOINT / "model.pt").read_bytes()).hexdigest()
+    if not (out / "metrics.json").is_file() or not stamp.is_file() or stamp.read_text() != digest:
         mot_bench("detect", "--detector", "centernet", "--detector-param", f"model={CHECKPOINT}", *SPLIT,
                   "--output", str(out), "--no-progress")
+        stamp.write_text(digest)
     return out / "fold0"
 
 
