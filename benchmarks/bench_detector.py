@@ -54,7 +54,7 @@ def test_detector_fps_640x360(benchmark, network, frame, threads):
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 def test_training_step_batch16_256x384(benchmark, precision):
     """One optimiser step as the trainer takes it (channels-last, the loss in float32), float32 against bfloat16
-    autocast: compare the two rows' means (bf16 is the trainer's default)."""
+    autocast: compare the two rows' means (fp32 is the trainer's default)."""
     torch.manual_seed(0)
     torch.set_num_threads(1)
     model = CenterNetSmall().to(memory_format=torch.channels_last)

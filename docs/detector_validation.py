@@ -1,15 +1,17 @@
-"""Re-check, on fold 0's validation split, the choices the tracking-learned board made for the 24-epoch detector.
+"""The tracking-learned board's four validation choices, measured on fold 0's validation split with the committed
+fold-0 detector (mot_bench/models/detector/centernet/fold0).
 
 The board's notes (leaderboards/methods.json) fix four numbers from fold 0's validation split: the boxes' score
 threshold (the detector's best F1), V-IOU's sigma_h, ByteTrack's track_thresh (on all boxes) and Tracktor's sigma.
-They were chosen on the committed 24-epoch checkpoint's boxes; this script measures the same grids on the
-48-epoch fold-0 checkpoint's boxes so that the promotion can keep or change each choice by the same rule.
+Each is the best MOTA of its grid (F1 for the threshold). This script measures those grids on the committed
+checkpoint's boxes, at the best-F1 threshold and at 0.3 (the threshold the board used with the 24-epoch detector
+that the 48-epoch one replaced), and writes detector-validation.md beside this file; re-run it after re-training
+fold 0 and re-apply the rule to the notes.
 
 Every number comes from the project's own commands (`mot-bench detect`, `mot-bench run`); runs already finished in
-WORK are reused (`mot-bench run` resumes a run of the same configuration). Writes validation-sweep.md beside
-this file. Usage::
+WORK are reused (`mot-bench run` resumes a run of the same configuration). About 25 min on 2 CPU cores. Usage::
 
-    python experiments/detector-48-epochs/validation_sweep.py [--work runs/det-e48-sweep] [--no-tracktor]
+    python docs/detector_validation.py [--work runs/detector-validation] [--no-tracktor]
 """
 from __future__ import annotations
 
@@ -21,12 +23,13 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-CHECKPOINT = HERE / "fold0"
+CHECKPOINT = HERE.parent / "mot_bench" / "models" / "detector" / "centernet" / "fold0"
+PREVIOUS_THRESHOLD = 0.3  # the board's threshold on the 24-epoch detector's boxes
 SPLIT = ["--split", "validation", "--fold", "0"]
-THRESHOLDS = [0.2, 0.25, 0.28, 0.3, 0.32, 0.35, 0.38, 0.4, 0.45, 0.5]  # the board's F1 grid, with 0.38 added
-SIGMA_H = [0.4, 0.5, 0.6, 0.8]  # V-IOU: the board's grid and the default
-TRACK_THRESH = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5]  # ByteTrack on all boxes: the board's grid, 0.35, the default
-TRACKTOR_SIGMA = [0.2, 0.3, 0.4, 0.5]  # Tracktor sigma_active = sigma_new: the board's grid
+THRESHOLDS = [0.2, 0.25, 0.28, 0.3, 0.32, 0.35, 0.38, 0.4, 0.45, 0.5]  # the F1 grid
+SIGMA_H = [0.4, 0.5, 0.6, 0.8]  # V-IOU: the grid and the default
+TRACK_THRESH = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5]  # ByteTrack on all boxes: the grid and the default
+TRACKTOR_SIGMA = [0.2, 0.3, 0.4, 0.5]  # Tracktor sigma_active = sigma_new
 
 
 def mot_bench(*args: str) -> str:
@@ -67,7 +70,7 @@ def track(work: Path, name: str, *args: str) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", type=Path, default=Path("runs/det-e48-sweep"), help="where runs are kept")
+    parser.add_argument("--work", type=Path, default=Path("runs/detector-validation"), help="where runs are kept")
     parser.add_argument("--no-tracktor", action="store_true", help="skip Tracktor's sweep (live detector: slow)")
     opts = parser.parse_args()
     boxes = detect_boxes(opts.work)
@@ -75,7 +78,7 @@ def main() -> None:
     best_t = max(f1, key=lambda row: row[3])[0]
     replay = ["--detector", "file", "--detector-param", f"path={boxes}"]
     cases: list[tuple[str, str, list[str]]] = []
-    for t in sorted({0.3, best_t}):
+    for t in sorted({PREVIOUS_THRESHOLD, best_t}):
         at = [*replay, "--detector-param", f"min_score={t}"]
         cases += [(f"boxes >= {t}", "IOU", ["--tracker", "iou", *at]),
                   (f"boxes >= {t}", "SORT", ["--tracker", "sort", *at]),
@@ -96,8 +99,9 @@ def main() -> None:
         results.append((boxes_label, method, m))
         print(f"{boxes_label:16s} {method:30s} MOTA {100 * m['MOTA']:.1f} IDF1 {100 * m['IDF1']:.1f} "
               f"HOTA {100 * m['HOTA']:.1f}", flush=True)
-    lines = ["# Fold 0 validation split, 48-epoch fold-0 checkpoint", "",
-             "Written by `python experiments/detector-48-epochs/validation_sweep.py`.", "",
+    lines = ["# The tracking-learned board's validation choices (fold 0 validation split, committed fold-0 detector)", "",
+             "Written by `python docs/detector_validation.py`; the board's notes (leaderboards/methods.json) take the",
+             "best MOTA of each grid (best F1 for the score threshold).", "",
              "| score threshold | Precision | Recall | F1 |", "|---|---|---|---|"]
     lines += [f"| {t} | {100 * p:.2f} | {100 * r:.2f} | {f:.4f}{' (best)' if t == best_t else ''} |"
               for t, p, r, f in f1]
@@ -106,7 +110,7 @@ def main() -> None:
               for b, meth, m in results]
     if opts.no_tracktor:
         lines += ["", "Tracktor's sweep was not run (--no-tracktor)."]
-    target = HERE / "validation-sweep.md"
+    target = HERE / "detector-validation.md"
     tmp = target.with_suffix(".md.tmp")
     tmp.write_text("\n".join(lines) + "\n")
     tmp.replace(target)

@@ -265,11 +265,11 @@ def test_bf16_on_a_cpu_that_only_emulates_it_is_said_not_switched(tmp_path, tiny
     ds, learning, validation = tiny
     said: list[str] = []
     monkeypatch.setattr(train_module, "native_bfloat16", lambda: False)
-    result = train_detector(DetectorSettings(**{**TINY, "epochs": 1}), ds, learning, None, tmp_path / "emulated",
-                            progress=False, log=said.append)
+    result = train_detector(DetectorSettings(**{**TINY, "epochs": 1, "precision": "bf16"}), ds, learning, None,
+                            tmp_path / "emulated", progress=False, log=said.append)
     warnings = [line for line in said if "no native bfloat16" in line]
     assert len(warnings) == 1 and "--precision fp32" in warnings[0]
     assert result.config["precision"] == "bf16"
     assert train_module.bf16_warning(DetectorSettings(**{**TINY, "precision": "fp32"}), torch.device("cpu")) is None
     monkeypatch.setattr(train_module, "native_bfloat16", lambda: True)
-    assert train_module.bf16_warning(DetectorSettings(**TINY), torch.device("cpu")) is None
+    assert train_module.bf16_warning(DetectorSettings(**{**TINY, "precision": "bf16"}), torch.device("cpu")) is None

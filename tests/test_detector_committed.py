@@ -1,22 +1,37 @@
-"""The committed detector checkpoints load weights-only, are small, record how they were made, and are what
-``--detector centernet`` picks for a cell's fold."""
+"""The committed detector checkpoints load weights-only, are small, record how they were made, were made on the
+trainer's default schedule (so the README's `mot-bench train --model detector --fold K` remakes them), and are
+what ``--detector centernet`` picks for a cell's fold."""
 from __future__ import annotations
 
+import json
+from dataclasses import asdict
 
 import pytest
 
-from checkpoint_checks import assert_complete_detector_checkpoint
-
-from mot_bench.detection.checkpoint import MODELS_DIR, committed_path
+from mot_bench.detection.checkpoint import MODELS_DIR, committed_path, load_detector
+from mot_bench.detection.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.detectors.centernet import CenterNetDetector
 
 FOLDS = sorted(int(p.name[4:]) for p in (MODELS_DIR / "centernet").glob("fold*") if (p / "config.json").is_file())
+# what decides the weights besides the data and the thread count (RESUME_KEYS less what names the data, with the
+# number of epochs, which a resume may raise)
+SCHEDULE_KEYS = ["epochs", *(k for k in RESUME_KEYS if k not in ("dataset", "fold", "learning", "validation"))]
 
 
 @pytest.mark.skipif(not FOLDS, reason="no committed centernet checkpoint")
 @pytest.mark.parametrize("fold", FOLDS)
-def test_committed_checkpoint_is_complete_and_small(fold):
+def test_committed_checkpoint_is_complete_small_and_on_the_default_schedule(fold):
     path = committed_path("centernet", fold)
-    assert_complete_detector_checkpoint(path, fold)
+    assert (path / "model.pt").stat().st_size <= 5 * 1024 * 1024
+    _, config = load_detector(path)
+    assert config["fold"] == fold and config["dataset"] == "synthetic"
+    assert config["command"].startswith(f"mot-bench train --model detector --dataset synthetic --fold {fold} ")
+    history = json.loads((path / "history.json").read_text())
+    assert len(history) == config["epochs"]
+    best = max(history, key=lambda h: (h["AP"], h["epoch"]))
+    assert config["best_epoch"] == best["epoch"] and config["validation"]["AP"] == best["AP"]
+    assert not (path / "resume.pt").exists() and not (path / "best.pt").exists()
+    defaults = asdict(DetectorSettings())
+    assert {k: config[k] for k in SCHEDULE_KEYS} == {k: defaults[k] for k in SCHEDULE_KEYS}
     det = CenterNetDetector(fold=fold)
     assert det.path == path

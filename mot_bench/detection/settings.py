@@ -25,10 +25,10 @@ class DetectorSettings:
     """Everything that decides the trained weights (and the validation that picks the kept epoch)."""
 
     width: str = "small"
-    epochs: int = 24
+    epochs: int = 48
     batch_size: int = 16
     lr: float = 2e-3
-    lr_step: int = 16
+    lr_step: int = 36
     lr_gamma: float = 0.1
     weight_decay: float = 0.0
     seed: int = 0
@@ -39,7 +39,7 @@ class DetectorSettings:
     crop_width: int = 384
     val_step: int = 10
     augment: bool = True
-    precision: str = "bf16"
+    precision: str = "fp32"
     ema: bool = True
 
     def check(self) -> "DetectorSettings":

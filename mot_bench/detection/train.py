@@ -8,9 +8,10 @@ finishes with the weights an uninterrupted run gets. The epoch with the best val
 (``best.pt`` while training, ``model.pt`` at the end), as the thesis keeps its best YOLO epoch.
 
 Schedule: Adam (CenterNet trains with Adam), lr 2e-3 from scratch (CenterNet's 1.25e-4 at batch 32 is for
-ImageNet-initialised backbones; on fold 0, 1e-3 gave 23 % validation AP after 2 epochs), x0.1 after epoch 9 of 18
-(CenterNet drops it 10x at about 2/3 and 6/7 of training). Defaults sized for about an hour per fold on 2 shared
-CPU cores (see README "Detection").
+ImageNet-initialised backbones; on fold 0, 1e-3 gave 23 % validation AP after 2 epochs), x0.1 after epoch 36 of 48
+(CenterNet drops it 10x at about 2/3 and 6/7 of training), all float32. 48 epochs, not the first 24: fold 0's test
+AP@0.5 went from 76.7 % to 81.05 %, and every fold's validation AP rose by 4.5-7.6 points; that costs about an hour
+a fold at 1 thread on 2 shared CPU cores (see README "Detection").
 """
 from __future__ import annotations
 
@@ -65,9 +66,8 @@ def bf16_warning(s: DetectorSettings, device: torch.device) -> str | None:
     float32 trains other weights)."""
     if s.precision != "bf16" or device.type != "cpu" or native_bfloat16():
         return None
-    return ("mot-bench: warning: this CPU has no native bfloat16 (AVX512-BF16 / AMX), so --precision bf16 (the "
-            "default) runs emulated, about 10x slower than --precision fp32 here; fp32 trains other weights than "
-            "the committed bf16 checkpoints")
+    return ("mot-bench: warning: this CPU has no native bfloat16 (AVX512-BF16 / AMX), so --precision bf16 runs "
+            "emulated, about 10x slower than --precision fp32 (the default) here")
 
 
 def batch_targets(dataset: Dataset, refs: list[D.FrameRef], frames: list[np.ndarray], indices: list[int],
