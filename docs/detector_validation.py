@@ -36,7 +36,7 @@ def mot_bench(*args: str) -> str:
     done = subprocess.run(["mot-bench", *args], capture_output=True, text=True)
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-        sys.exit(f"validation_sweep: mot-bench {' '.join(args)} failed (exit {done.returncode}): {last}")
+        sys.exit(f"detector_validation: mot-bench {' '.join(args)} failed (exit {done.returncode}): {last}")
     return done.stdout
 
 
