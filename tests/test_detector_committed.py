@@ -1,6 +1,7 @@
 """The committed detector checkpoints load weights-only, are small, record how they were made, were made on the
-trainer's default schedule (so the README's `mot-bench train --model detector --fold K` remakes them), and are
-what ``--detector centernet`` picks for a cell's fold."""
+trainer's default schedule (so `mot-bench train --model detector --fold K` trains what is committed; the thread
+count in each config's command decides the exact weights), and are what ``--detector centernet`` picks for a
+cell's fold."""
 from __future__ import annotations
 
 import json
