@@ -150,8 +150,13 @@ class TracktorTracker(Tracker):
             from mot_bench.reid.embed import load_encoder
 
             self.encoder = load_encoder(tracking_model_path(encoder, self.fold))
+            self.model_files = {"encoder weights": self.encoder.weights_file}  # digested into a run's cell keys
         self.detector = None
         self.reset(None)
+
+    def training_fingerprint(self) -> dict | None:
+        """What the re-ID encoder learned from (None without one; the detector says its own)."""
+        return None if self.encoder is None else self.encoder.training_fingerprint()
 
     def reset(self, info: SequenceInfo | None) -> None:
         self._frame = 0

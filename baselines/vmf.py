@@ -27,16 +27,14 @@ import sys
 import numpy as np
 
 from baselines.assignment import linear_sum_assignment
-from baselines.cores import FreeCores, threads_for
 from mot_bench.data.sequence import SequenceInfo
 from mot_bench.errors import ConfigError
 from mot_bench.geometry import centre_distances
+from mot_bench.threads import ThreadPolicy
 from mot_bench.tracker import Tracker, TrackUpdate
 
 OOD_MODES = ("none", "maxcos", "vos")
 COMMITTED_ENCODERS = {"vmf": "vMF", "simclr": "SimCLR"}  # mot_bench/models/tracking/<name>/fold<K>
-MEASURE_S = 0.1  # threads=0: the pause over which free cores are measured ...
-REMEASURE_S = 10.0  # ... at the tracker's first embedding and then every this many seconds (~1% of the time)
 DEFAULT_VOS_THRESHOLD = 0.0  # the VOS head's logit: 0 is probability 0.5 of being in-distribution
 _REID_OFF_NOTED: set[str] = set()  # encoders whose "no identities, re-identification off" note was printed
 
@@ -113,12 +111,11 @@ class VMFTracker(Tracker):
             since the track was last seen. Eq. 14's position term is min-max normalised within each frame, so it
             ranks pairs but never rules one out: on its own, a track whose person was missed can take a
             detection anywhere in the frame. Applies to the t-1 and lost-track matches, not to eq. 13.
-        threads: torch CPU threads of the per-frame embedding (ours). 0, the default, adapts: as many as the
-            cores other processes leave free (measured over a 0.1 s pause at the tracker's first embedding and
-            then every 10 s, across sequences, :mod:`baselines.cores`), at least 1 and at most the process's
-            count (every core, or C // N inside a ``--workers N`` pool, so workers never oversubscribe). Idle, 2 cores embed
-            1.8x faster with 2 threads than with 1; beside a CPU-bound process 2 threads spin against each other
-            and 1 thread is ~20x faster (BENCHMARKS.md). Embeddings are bit-identical whatever the count.
+        threads: CPU threads of the per-frame embedding (ours), :class:`mot_bench.threads.ThreadPolicy`. 0, the
+            default, adapts: as many as the cores other processes leave free (measured over a 0.1 s pause at the
+            first embedding and then every 10 s), at least 1 and at most the process's torch count (every core, or
+            C // N inside a ``--workers N`` pool). The patches are embedded in fixed chunks, one per thread, so the
+            embeddings are bit-identical whatever the count (BENCHMARKS.md: the speed idle and beside other work).
     """
 
     needs_frames = True
@@ -164,6 +161,8 @@ class VMFTracker(Tracker):
         self.max_jump = None if max_jump is None else float(max_jump)
         path = tracking_model_path(encoder, self.fold)
         self.encoder = load_encoder(path)
+        self.encoder.threads = ThreadPolicy(self.threads)  # mot_bench.threads: the one policy of every torch user
+        self.model_files = {"encoder weights": self.encoder.weights_file}  # digested into a run's cell keys
         self.identities = encoder_identities(self.encoder)
         if self.identities is None:
             if reid:
@@ -179,8 +178,6 @@ class VMFTracker(Tracker):
             raise ConfigError(f"ood=vos needs an encoder with a VOS head; {path} has none "
                               "(train one with 'mot-bench train --model vmf --vos ...')")
         self.ood = ood
-        self._meter: FreeCores | None = None  # threads=0: measured at the first embedding, then every 10 s
-        self._auto_threads = 0
         self.ood_threshold: float | None = None  # T of eq. 17 (none: nobody is judged unknown)
         if ood == "maxcos":
             self.ood_threshold = self.reid_min_cos
@@ -220,6 +217,10 @@ class VMFTracker(Tracker):
         rows, cols = linear_sum_assignment(-sim)
         return [(int(r), int(c)) for r, c in zip(rows, cols) if sim[r, c] >= threshold and sim[r, c] >= 0.0]
 
+    def training_fingerprint(self) -> dict | None:
+        """What the encoder learned from (the harness warns when it meets another kind of data or other people)."""
+        return self.encoder.training_fingerprint()
+
     def known_identities(self) -> np.ndarray | None:
         """The encoder's identities (the gallery of eq. 13), None for an encoder without identities."""
         return self.identities
@@ -237,31 +238,9 @@ class VMFTracker(Tracker):
         self._next_id += 1
         return track
 
-    def _threads_now(self, cap: int) -> int:
-        """``threads``, or for 0 the threads the free cores allow (re-measured every REMEASURE_S seconds)."""
-        if self.threads:
-            return self.threads
-        if self._meter is None:
-            self._meter = FreeCores()
-        elif self._meter.elapsed() < REMEASURE_S:
-            return min(self._auto_threads, cap)
-        free = self._meter.measure_now(MEASURE_S) if self._meter.available else None
-        self._auto_threads = cap if free is None else threads_for(free, cap)
-        return self._auto_threads
-
     def _embed(self, patches: np.ndarray) -> np.ndarray:
-        """One batch per frame, with this tracker's torch thread count (restored after: the count is global)."""
-        import torch
-
-        previous = torch.get_num_threads()
-        threads = self._threads_now(previous)
-        if previous != threads:
-            torch.set_num_threads(threads)
-        try:
-            return self.encoder.embed(patches).astype(np.float64)
-        finally:
-            if previous != threads:
-                torch.set_num_threads(previous)
+        """One batch per frame, on the encoder's thread policy (``threads``)."""
+        return self.encoder.embed(patches).astype(np.float64)
 
     def update(self, detections: np.ndarray, frame: np.ndarray | None) -> np.ndarray | TrackUpdate:
         if frame is None:

@@ -53,7 +53,10 @@ def measure(condition: str) -> dict[str, float]:
             time.sleep(0.5)  # let it start and take its core before the default first measures the free cores
         trackers = {str(n): _tracker(n) for n in counts}
         trackers["default"] = _tracker(0)
-        first = [trackers[k]._embed(trackers[k]._patches(frames[0], dets[0][:, :4])) for k in trackers]
+        from mot_bench.data.patches import crop_patch
+
+        patches = np.stack([crop_patch(frames[0], box) for box in dets[0][:, :4]])
+        first = [tracker.encoder.embed(patches) for tracker in trackers.values()]
         assert all(np.array_equal(first[0], e) for e in first[1:]), "embeddings differ across thread counts"
         times: dict[str, list[float]] = {k: [] for k in trackers}
         for _ in range(PASSES):
@@ -68,7 +71,7 @@ def measure(condition: str) -> dict[str, float]:
     out = {f"s_per_frame_threads_{k}": min(v) for k, v in times.items()}
     best = min(min(times[str(n)]) for n in counts)
     out.update(default_over_best=min(times["default"]) / best, cores=cores,
-               chosen_threads=trackers["default"]._auto_threads, load_average_1min=os.getloadavg()[0])
+               chosen_threads=trackers["default"].encoder.threads.chosen, load_average_1min=os.getloadavg()[0])
     return out
 
 

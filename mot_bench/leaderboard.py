@@ -31,7 +31,7 @@ import json
 import math
 import re
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -57,10 +57,15 @@ README_START, README_END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -
 
 @dataclass
 class TaskResult:
-    """What a task runner returns for one method: per-fold metric dicts and the effective configuration."""
+    """What a task runner returns for one method: per-fold metric dicts and the effective configuration, plus what
+    made the numbers besides the configuration (``provenance``: code and model digests, :mod:`mot_bench.provenance`;
+    ``--check`` names the parts that moved when a number does) and its speed where it has one (machine-dependent,
+    never checked)."""
 
     folds: dict[str, dict[str, Any]]
     config: dict[str, Any]
+    provenance: dict[str, Any] = field(default_factory=dict)
+    speed: dict[str, Any] | None = None
 
 
 # --- task runners -------------------------------------------------------------------------------------
@@ -112,11 +117,30 @@ def _run_tracking(decl: dict[str, Any], benchmark: str, folds: Any, workers: int
                           f"{failed[0].cell.key}: {failed[0].error}")
     per_fold = {fold: {k: v for k, v in m.items() if k != "counts"} for fold, m in outcome.metrics["folds"].items()}
     config = dict(outcome.config)
+    provenance = {k: v for k, v in outcome.provenance.items() if k != "model_files"}
+    provenance["model_files"] = {k: v for k, v in outcome.provenance.get("model_files", {}).items()
+                                 if replay is None or not k.startswith("detectors@")}
     if replay is not None:  # the cache's path is this machine's; the row names what made the boxes
         config.update(detector=str(replay["detector"]), detector_params=list(replay.get("params", [])),
                       detections="replayed from det files cached by mot_bench.detection.cache",
                       detections_min_score=replay.get("min_score"))
-    return TaskResult(per_fold, config)
+        provenance["replayed_detector_weights"] = replayed_weights(root, fold_numbers)
+        provenance["detector_code"] = {"files": {"replayed": replay["detector"]}, "distribution": None}
+    speed = (outcome.metrics.get("speed") or {}).get("combined")
+    return TaskResult(per_fold, config, provenance, {k: speed[k] for k in ("tracker_fps", "detector_fps")} if speed else None)
+
+
+def replayed_weights(root: Path, folds: list[int]) -> dict[str, Any]:
+    """The SHA-256 of the weights that made each fold's cached boxes (their ``complete.json``)."""
+    from mot_bench.detection.cache import COMPLETE
+
+    out = {}
+    for fold in folds:
+        try:
+            out[str(fold)] = json.loads((root / f"fold{fold}" / COMPLETE).read_text(encoding="utf-8")).get("weights_sha256")
+        except (OSError, ValueError):
+            out[str(fold)] = None
+    return out
 
 
 TASK_RUNNERS: dict[str, Callable[[dict[str, Any], str, Any, int], TaskResult]] = {
@@ -296,7 +320,10 @@ def update(board: Path, method: str | None = None, workers: int = 1, log: Callab
             "code_version": code_version(),
             "libraries": library_versions(),
             "date": _dt.date.today().isoformat(),
+            "provenance": _provenance(result),
         }
+        if result.speed is not None:
+            row["speed"] = result.speed
         path = board_file(board, benchmark, protocol, task)
         data = load_rows(path)
         declared = {d["method"] for d in decl["tasks"].get(task, [])}
@@ -325,6 +352,25 @@ def stale_tables(board: Path) -> list[str]:
         if not path.is_file() or path.read_text(encoding="utf-8") != render_markdown(data):
             problems.append(f"{path}: does not match its rows (run 'mot-bench leaderboard --update'; never edit it)")
     return problems
+
+
+def _provenance(result: TaskResult) -> dict[str, Any]:
+    """A row's provenance: mot-bench's code digest and the metrics version, plus the task's own parts."""
+    from mot_bench.metrics import METRICS_VERSION
+    from mot_bench.provenance import mot_bench_digest
+
+    return {"mot_bench": mot_bench_digest(), "metrics_version": METRICS_VERSION, **result.provenance}
+
+
+def _moved_since(row: dict[str, Any], result: TaskResult) -> str:
+    """What moved between a row's recorded provenance and a re-run's, for a problem line."""
+    from mot_bench.provenance import moved_parts
+
+    recorded = row.get("provenance")
+    if not isinstance(recorded, dict):
+        return "the row records no provenance (made before rows recorded it; --update records it)"
+    moved = moved_parts(recorded, _provenance(result))
+    return f"moved since the row was made: {'; '.join(moved)}" if moved else "no recorded code or model digest moved"
 
 
 def _differs(old: Any, new: Any, tolerance: float) -> bool:
@@ -368,6 +414,7 @@ def check(board: Path, method: str | None = None, workers: int = 1, log: Callabl
         if result is None:
             problems.append(f"{task}/{name}: re-run failed: {failed[-1]['reason']}")
             continue
+        before = len(problems)
         for fold_key, fresh in result.folds.items():
             stored = row["folds"].get(fold_key)
             if stored is None:
@@ -384,6 +431,8 @@ def check(board: Path, method: str | None = None, workers: int = 1, log: Callabl
         for key, value in result.config.items():
             if key in row["config"] and row["config"][key] != value and key != "folds":
                 problems.append(f"{task}/{name} config {key}: committed {row['config'][key]!r}, now {value!r}")
+        if len(problems) > before:  # say why, where the row recorded what made it
+            problems.append(f"{task}/{name}: {_moved_since(row, result)}")
     return problems
 
 
@@ -402,13 +451,19 @@ def _cell(key: str, mean: Any, std: Any) -> str:
 
 def table_rows(data: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     keys = [k for k in TASK_KEYS[data["task"]] if any(k in r["metrics"] for r in data["rows"])]
-    head = ["method", "folds"] + keys
+    # the tracker's own frames per second, where rows recorded it (machine-dependent: read within one table)
+    with_fps = any(isinstance(r.get("speed"), dict) and "tracker_fps" in r["speed"] for r in data["rows"])
+    head = ["method", "folds"] + keys + (["fps"] if with_fps else [])
     from mot_bench.protocol import DEFAULT_PROTOCOL
 
     body = []
     for r in sorted(data["rows"], key=lambda r: -float(r["metrics"].get(keys[0], float("-inf")) or 0) if keys else 0):
         name = r["method"] + ("" if r.get("protocol") == DEFAULT_PROTOCOL else f" (protocol {r.get('protocol')}: not comparable)")
-        body.append([name, str(len(r["folds"]))] + [_cell(k, r["metrics"].get(k), r["std"].get(k)) for k in keys])
+        cells = [name, str(len(r["folds"]))] + [_cell(k, r["metrics"].get(k), r["std"].get(k)) for k in keys]
+        if with_fps:
+            fps = (r.get("speed") or {}).get("tracker_fps")
+            cells.append("-" if not isinstance(fps, (int, float)) else f"{fps:.0f}")
+        body.append(cells)
     return head, body
 
 
@@ -456,11 +511,19 @@ def all_boards(board: Path) -> list[dict[str, Any]]:
     return out
 
 
+def _fold_numbers(row: dict[str, Any]) -> list[Any]:
+    """The folds a row is over, as numbers where they are (the stored keys are strings)."""
+    return sorted((int(k) if str(k).isdigit() else k for k in row["folds"]), key=lambda k: (isinstance(k, str), k))
+
+
 def json_rows(board: Path) -> list[dict[str, Any]]:
+    """Every row of every task, with the folds it is over (``folds``, ``n_folds``: a 1-fold row is not a 5-fold
+    one) and, where recorded, its speed and what made it (``provenance``)."""
     return [
         {"benchmark": r["benchmark"], "task": r["task"], "method": r["method"], "metrics": r["metrics"],
-         "std": r["std"], "protocol": r["protocol"], "config": r["config"], "code_version": r["code_version"],
-         "date": r["date"], "libraries": r["libraries"], "metrics_version": r["metrics_version"]}
+         "std": r["std"], "folds": _fold_numbers(r), "n_folds": len(r["folds"]), "protocol": r["protocol"],
+         "config": r["config"], "code_version": r["code_version"], "date": r["date"], "libraries": r["libraries"],
+         "metrics_version": r["metrics_version"], "speed": r.get("speed"), "provenance": r.get("provenance")}
         for data in all_boards(board) for r in data["rows"]
     ]
 

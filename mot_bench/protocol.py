@@ -5,8 +5,8 @@
   ``--split learning|validation|test`` (default test) of ``--fold K`` (default 0; a list or ``all``), or
   ``--split all`` for every sequence of each fold. ``--fold`` outside the protocol's folds is refused.
 - A dataset **without protocol folds** (MOTChallenge, VisDrone, plain video) plays every sequence once, split
-  ``all``, and :func:`select` returns the line saying so (commands print it). ``--fold K`` is refused (there is
-  no fold to pick); a ``--split`` other than ``all`` does not apply and the printed line says so.
+  ``all``, and :func:`select` returns the line saying so (commands print it). Any ``--fold`` (``all`` too) and
+  any ``--split`` but ``all`` are refused alike, in one line: there is no fold or split to pick.
 
 ``mot-bench splits`` lists exactly what this rule plays: the folds, or the line and the whole sequence list.
 """
@@ -68,13 +68,15 @@ def select(dataset: Dataset, split: str | None, fold: str | int | None, task: st
         return Selection(split or "test", list(fold_list(fold, fold_count(task, protocol, dataset))))
     from mot_bench.data.splits import no_folds_line, no_folds_reason
 
-    if fold not in (None, "all"):
-        raise ConfigError(f"--fold {fold}: {no_folds_reason(dataset)}; leave --fold out (all {len(dataset)} "
-                          "sequences are played)")
-    note = no_folds_line(dataset)
-    if split not in (None, "all"):
-        note = note.replace("folds (only", f"folds, so --split {split} does not apply (only", 1)
-    return Selection("all", [None], note)
+    # one rule for both options: a fold or a split asked for on data that has none is refused alike (playing
+    # every sequence instead would answer another question than the one asked); left out, every sequence is
+    # played and the line says so
+    asked = [f"--fold {fold}"] if fold is not None else []
+    asked += [f"--split {split}"] if split not in (None, "all") else []
+    if asked:
+        raise ConfigError(f"{' and '.join(asked)}: {no_folds_reason(dataset)}; leave --fold and --split out "
+                          f"(all {len(dataset)} sequence(s) are then played)")
+    return Selection("all", [None], no_folds_line(dataset))
 
 
 def fold_list(value: str | int | None, count: int, default: list[int] | None = None) -> list[int]:

@@ -26,7 +26,8 @@ def shared_data_root() -> Path | None:
 
 def walking_dataset(n_people: int = 3, n_frames: int = 20, width: int = 160, height: int = 120,
                     with_frames: bool = True, name: str = "walk") -> Dataset:
-    """People walking in straight lines, drawn as filled rectangles on a grey background (kind "test")."""
+    """People walking in straight lines, drawn as filled rectangles on a grey background (kind "test"; ids name
+    people, ``identities_global``)."""
     frames, ids, boxes = [], [], []
     images = np.full((n_frames, height, width, 3), 90, dtype=np.uint8)
     for p in range(n_people):
@@ -41,4 +42,4 @@ def walking_dataset(n_people: int = 3, n_frames: int = 20, width: int = 160, hei
     gt = GroundTruth(np.array(frames), np.array(ids), np.array(boxes))
     info = SequenceInfo(name, 30.0, width, height, n_frames, "test")
     seq = Sequence(info, ArrayFrames(images) if with_frames else None, gt)
-    return Dataset(spec=f"test:{name}", kind="test", sequences={name: seq})
+    return Dataset(spec=f"test:{name}", kind="test", sequences={name: seq}, meta={"identities_global": True})

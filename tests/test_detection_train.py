@@ -129,7 +129,7 @@ def test_tracking_on_the_detector_equals_tracking_on_its_replayed_files(trained,
         assert main(["run", "--tracker", "iou", "--param", "sigma_h=0", "--param", "t_min=1", "--dataset",
                      "synthetic:tiny", "--detector", detector, "--detector-param", param, "--output",
                      str(tmp_path / detector), "--json"]) == 0
-        runs.append(json.loads(capsys.readouterr().out))
+        runs.append({k: v for k, v in json.loads(capsys.readouterr().out).items() if k != "speed"})  # the machine's
     assert runs[0]["TP"] + runs[0]["FP"] > 0  # the tracker did output boxes
     assert runs[0] == runs[1]
 

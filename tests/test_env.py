@@ -370,8 +370,9 @@ def test_box_check_accepts_exactly_the_boxes_inside_the_bounds(boxes):
 
 
 def test_a_dataset_without_folds_plays_every_video_and_says_so(tmp_path):
-    """The one split/fold rule (mot_bench.protocol.select) holds in the environment too: gym.make's default
-    split="test", fold=0 cannot apply to a MOT folder, so every video plays and the environment says why."""
+    """The one split/fold rule (mot_bench.protocol.select) holds in the environment too: with gym.make's defaults
+    (no split, no fold) a MOT folder plays every video and the environment says why; a split or a fold asked for
+    there is refused, as by ``mot-bench run``."""
     import warnings
 
     from test_run_cli import mot_folder
@@ -382,4 +383,7 @@ def test_a_dataset_without_folds_plays_every_video_and_says_so(tmp_path):
         env = gym.make("mot_bench/TrackingNoFrames-v0", dataset=f"mot:{root}", detector="oracle")
     assert env.unwrapped.sequence_names == ["S1", "S2", "S3"]
     said = " ".join(str(w.message) for w in caught)
-    assert "has no protocol folds, so --split test does not apply" in said and "all 3 sequences" in said
+    assert "has no protocol folds" in said and "all 3 sequences are played" in said
+    for asked in ({"split": "test"}, {"fold": 0}, {"fold": "all"}):
+        with pytest.raises(ConfigError, match="has no protocol folds .*; leave --fold and --split out"):
+            gym.make("mot_bench/TrackingNoFrames-v0", dataset=f"mot:{root}", detector="oracle", **asked)

@@ -78,7 +78,7 @@ def test_folders_per_sequence_and_combined(tmp_path: Path, capsys) -> None:
     code, out, _ = _run(capsys, "--gt", str(gt_root), "--results", str(res_root), "--json")
     assert code == 0
     result = json.loads(out)
-    assert sorted(result) == ["combined", "failed", "partial", "sequences"] and result["partial"] is False
+    assert sorted(result) == ["combined", "failed", "partial", "sequences", "warnings"] and result["partial"] is False
     assert sorted(result["sequences"]) == ["TUD-Campus", "TUD-Stadtmitte"]
     for name, row in result["sequences"].items():
         _check_devkit(row, name)

@@ -14,7 +14,9 @@ def _run(capsys, tmp_path, name, *extra):
                "--output", str(tmp_path / name), "--json", *extra])
     out = capsys.readouterr()
     assert rc == 0, out.err
-    return json.loads(out.out), {p.name: p.read_bytes() for p in (tmp_path / name).rglob("*.txt")}
+    numbers = json.loads(out.out)
+    assert numbers.pop("speed")["frames"] > 0  # frames per second: the machine's, compared nowhere
+    return numbers, {p.name: p.read_bytes() for p in (tmp_path / name).rglob("*.txt")}
 
 
 def test_ray_executor_matches_sequential(tmp_path, capsys):

@@ -50,7 +50,14 @@ def baseline(tmp_path_factory) -> dict:
     """metrics.json of an uninterrupted run (in-process: the same code the subprocess runs)."""
     out = tmp_path_factory.mktemp("baseline") / "run"
     assert main(argv(out)) == 0
-    return json.loads((out / "metrics.json").read_text())
+    return numbers_of(out)
+
+
+def numbers_of(out: Path) -> dict:
+    """metrics.json without ``speed`` (frames per second: the machine's, not the seed's)."""
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics.pop("speed")["combined"]["frames"] > 0
+    return metrics
 
 
 def temporaries(out: Path) -> list[Path]:
@@ -117,7 +124,7 @@ def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, capsys, baseline,
     assert main(argv(out)) == 0, capsys.readouterr().err  # the same command again: resume
     capsys.readouterr()
     check_no_partial_file(out)
-    assert json.loads((out / "metrics.json").read_text()) == baseline
+    assert numbers_of(out) == baseline
     cells = [json.loads(p.read_text()) for p in cell_files(out)]
     assert len(cells) == 10 and all(c["status"] == "ok" for c in cells)
     assert done_before <= {p.name for p in cell_files(out)}

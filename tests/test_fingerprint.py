@@ -1,4 +1,4 @@
-"""Issue #17 item 5: a model is checked against the data it is applied to (mot_bench.reid.fingerprint).
+"""Issue #17 item 5: a model is checked against the data it is applied to (mot_bench.data.fingerprint).
 
 The committed checkpoints were trained on ``synthetic``; applied to ``synthetic:tiny`` (other people, ids numbered
 alike) today's main reports mean-direction accuracy, ReID-Acc and one-dataset OOD scores without a word."""
@@ -11,7 +11,7 @@ import pytest
 
 from mot_bench.cli import main
 from mot_bench.data.sequence import Dataset, GroundTruth, Sequence, SequenceInfo
-from mot_bench.reid.fingerprint import (
+from mot_bench.data.fingerprint import (
     dataset_fingerprint, differences, model_mismatch, recorded_fingerprint,
 )
 

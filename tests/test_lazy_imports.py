@@ -149,7 +149,7 @@ def test_environments_register_in_every_import_order(prelude: str, env_id: str, 
 
 def test_tracker_modules_import_no_solver_opencv_or_torch() -> None:
     """Importing the tracker modules (as listing them does) loads no scipy, OpenCV or torch: they load when used."""
-    code = ("import baselines.iou, baselines.sort, baselines.bytetrack, baselines.viou, baselines.vmf, baselines.cores, "
+    code = ("import baselines.iou, baselines.sort, baselines.bytetrack, baselines.viou, baselines.vmf, mot_bench.threads, "
             "baselines.tracktor, baselines.cmc")
     assert not imported_modules(code=code + "\nimport mot_bench") & {"scipy", "cv2", "torch", "gymnasium", "pandas"}
 

@@ -15,10 +15,14 @@ TINY = "synthetic:tiny"
 
 
 def run_json(capsys, *args: str) -> dict:
+    """``run --json``'s object without ``speed`` (frames per second: the machine's, never the seed's)."""
     rc = main(["run", *args, "--json"])
     out = capsys.readouterr().out
     assert rc == 0, out
-    return json.loads(out)
+    data = json.loads(out)
+    speed = data.pop("speed")
+    assert speed is None or speed["frames"] > 0 and speed["tracker_fps"] > 0
+    return data
 
 
 def test_run_writes_results_metrics_and_config(tmp_path, capsys):
@@ -77,7 +81,8 @@ def test_same_numbers_in_a_fresh_process(tmp_path, capsys):
     proc = subprocess.run([sys.executable, "-m", "mot_bench.cli", "run", "--tracker", "bytetrack", "--dataset", TINY,
                            "--output", str(tmp_path / "b"), "--json"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout) == a
+    fresh = json.loads(proc.stdout)
+    assert fresh.pop("speed")["frames"] > 0 and fresh == a
 
 
 def test_parallel_workers_give_identical_results(tmp_path, capsys):
@@ -96,7 +101,8 @@ def test_resume_reuses_finished_cells(tmp_path, capsys):
     cells[0].unlink()  # as if the run had been killed before this cell finished
     rc = main(["run", "--tracker", "iou", "--dataset", TINY, "--split", "all", "--output", str(out), "--json"])
     captured = capsys.readouterr()
-    assert rc == 0 and json.loads(captured.out) == first
+    again = json.loads(captured.out)
+    assert rc == 0 and again.pop("speed") is not None and again == first
     assert f"reused {len(cells) - 1} finished cell(s)" in captured.err  # said, on stderr
     assert cells[0].is_file() and cells[1].stat().st_mtime_ns == keep_mtime
     # another configuration in the same folder is refused (the old cells stay) unless --overwrite
@@ -204,19 +210,28 @@ def test_cli_help_and_list_do_not_import_torch():
     assert proc.stdout.strip() == "[]"
 
 
-@pytest.mark.parametrize("tracker", ["sort", "bytetrack", "viou"])
+@pytest.mark.parametrize("tracker", ["sort", "bytetrack"])
 def test_every_baseline_on_real_mot_files(mot15_root, tmp_path, capsys, tracker):
-    """det.txt detections on the real MOT15 sequences; V-IOU plays only PETS09-S2L1 (the one with a video)."""
-    rc = main(["run", "--tracker", tracker, "--dataset", f"mot:{mot15_root}", "--output", str(tmp_path / tracker),
-               "--allow-partial"])
-    out = capsys.readouterr().out
+    """det.txt detections on the real MOT15 sequences."""
+    rc = main(["run", "--tracker", tracker, "--dataset", f"mot:{mot15_root}", "--output", str(tmp_path / tracker)])
     assert rc == 0
     metrics = json.loads((tmp_path / tracker / "metrics.json").read_text())
     assert metrics["sequences"]["PETS09-S2L1"]["MOTA"] > 0.3
-    if tracker == "viou":
-        assert set(metrics["failed"]) == {"TUD-Campus", "TUD-Stadtmitte"} and "needs frames" in out
-    else:
-        assert not metrics["failed"] and len(metrics["sequences"]) == 3
+    assert not metrics["failed"] and len(metrics["sequences"]) == 3
+
+
+def test_a_tracker_that_needs_frames_is_refused_before_play_on_data_without_them(mot15_root, tmp_path, capsys):
+    """V-IOU reads pixels; two of the three MOT15 sequences have none: one line naming V-IOU (not the file detector,
+    which reads no pixels) and the two sequences, exit 2, nothing written. On PETS09-S2L1 alone (with its video)
+    it plays."""
+    out = tmp_path / "viou"
+    assert main(["run", "--tracker", "viou", "--dataset", f"mot:{mot15_root}", "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "tracker 'viou' needs frames" in err and "detector 'file'" not in err
+    assert "2 of 3 sequence(s) have no images or video: TUD-Campus, TUD-Stadtmitte" in err and not out.exists()
+    assert main(["run", "--tracker", "viou", "--dataset", f"mot:{mot15_root / 'PETS09-S2L1'}", "--output", str(out),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["MOTA"] > 0.3
 
 
 @pytest.mark.parametrize("tracker", ["viou", "sort", "bytetrack"])
@@ -403,7 +418,7 @@ def test_vmf_on_a_mot_folder_does_not_score_reid(tmp_path, capsys):
     assert main(["run", "--tracker", "vmf", "--dataset", f"mot:{root}", "--output", str(tmp_path / "o")]) == 0
     text = capsys.readouterr().out
     row = next(line for line in text.splitlines() if line.startswith("S1 "))
-    assert "ReID-Acc" in text and row.split()[-3:] == ["-", "-", "-"], text
+    assert "ReID-Acc" in text and row.split()[-4:-1] == ["-", "-", "-"], text  # the last column: fps
     metrics = json.loads((tmp_path / "o" / "metrics.json").read_text())
     assert metrics["sequences"]["S1"]["ReID-Acc"] is None and "openworld" not in metrics["sequences"]["S1"]["counts"]
 
@@ -461,9 +476,9 @@ def test_overwrite_removes_the_old_runs_cells_and_result_files(tmp_path, capsys)
     assert json.loads((out / "config.json").read_text())["run"]["tracker"] == "sort"
 
 
-def test_overwrite_replays_edited_inputs_of_the_same_configuration(tmp_path, capsys):
-    """The configuration names the det files, not their content: --overwrite plays them again, a plain re-run
-    resumes (and says so)."""
+def test_edited_detection_files_are_played_again_in_the_same_folder(tmp_path, capsys):
+    """The configuration names the det files; the cells' keys digest them: a plain re-run after an edit plays the
+    cells again and says why, with the numbers of a fresh folder; unchanged, it resumes."""
     from mot_bench.data.mot import read_mot_detections, write_mot_detections
     from mot_bench.data.sequence import Detections
 
@@ -477,8 +492,16 @@ def test_overwrite_replays_edited_inputs_of_the_same_configuration(tmp_path, cap
     for f in (dets / "fold0").glob("*.txt"):  # keep every other detection only
         d = read_mot_detections(f)
         write_mot_detections(f, Detections(d.frames[::2], d.boxes[::2], d.scores[::2]))
-    assert run_json(capsys, *args) == first  # resumed: the finished cells are reused
-    assert run_json(capsys, *args, "--overwrite")["FN"] > first["FN"]
+    assert main(["run", *args, "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "detector's files changed (parameter path): 1 finished cell(s)" in captured.err
+    again = json.loads(captured.out)
+    again.pop("speed")
+    fresh = run_json(capsys, *args[:-1], str(tmp_path / "fresh"))
+    assert again == fresh and again["FN"] > first["FN"]
+    rc = main(["run", *args])
+    err = capsys.readouterr().err
+    assert rc == 0 and "reused 1 finished cell(s)" in err and "played again" not in err
 
 
 def test_an_unreadable_config_in_the_output_is_refused(tmp_path, capsys):

@@ -157,7 +157,14 @@ def test_checkpoint_loads_as_an_encoder_without_identities(tmp_path, toy):
     assert enc.mean_directions is None and len(enc.identities) == 0
     emb = enc.embed(toy.patches[:5])
     assert emb.shape == (5, 128) and np.allclose(np.linalg.norm(emb, axis=1), 1.0, atol=1e-5)
-    assert np.array_equal(emb, embed_patches(r.model.encoder, toy.patches[:5]).numpy())  # projector dropped
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # as the encoder runs each chunk of patches (mot_bench.threads.ThreadPolicy.map)
+    try:
+        assert np.array_equal(emb, embed_patches(r.model.encoder, toy.patches[:5]).numpy())  # projector dropped
+    finally:
+        torch.set_num_threads(before)
     for call in (lambda: enc.nearest_identity(emb), lambda: enc.class_directions, lambda: enc.logits(emb)):
         with pytest.raises(ConfigError, match="simclr encoder has no identities"):
             call()

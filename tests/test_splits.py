@@ -295,11 +295,16 @@ def test_select_is_one_rule_for_every_kind(tmp_path: Path) -> None:
     plain = select(mot, None, None)
     assert (plain.split, plain.folds, plain.recorded_folds) == ("all", [None], None)
     assert "has no protocol folds" in plain.note and "all 3 sequences are played" in plain.note
-    assert "--split test does not apply" in select(mot, "test", None).note
-    assert select(mot, "all", "all").split == "all"
-    for fold in ("0", 0, "99", "0,1"):  # today's main accepted fold 0 silently and refused 99
-        with pytest.raises(ConfigError, match=f"--fold {fold}: .* has no protocol folds"):
-            select(mot, "test", fold)
+    assert select(mot, "all", None) == plain
+    # one rule for both options: any fold (all too) and any split but all are refused alike
+    for fold in ("0", 0, "99", "0,1", "all"):
+        with pytest.raises(ConfigError, match=f"--fold {fold}: .* has no protocol folds.*leave --fold and --split out"):
+            select(mot, None, fold)
+    for split in ("test", "validation", "learning"):
+        with pytest.raises(ConfigError, match=f"--split {split}: .* has no protocol folds.*leave --fold and --split out"):
+            select(mot, split, None)
+    with pytest.raises(ConfigError, match="--fold all and --split test: "):
+        select(mot, "test", "all")
     with pytest.raises(ConfigError, match="--split 'train'"):
         select(mot, "train", None)
     with pytest.raises(ConfigError, match="has no protocol folds"):
@@ -325,12 +330,13 @@ def test_splits_command_agrees_with_run(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err
     assert "--fold 0:" in err and "has no protocol folds" in err
     # run says the same, plays every sequence and records split 'all'
-    code = main(["run", "--tracker", "iou", "--dataset", f"mot:{root}", "--detector", "oracle", "--split", "test",
+    code = main(["run", "--tracker", "iou", "--dataset", f"mot:{root}", "--detector", "oracle",
                  "-o", str(tmp_path / "out")])
     captured = capsys.readouterr()
-    assert code == 0 and "so --split test does not apply" in captured.err and "all 3 sequences are played" in captured.err
+    assert code == 0 and "has no protocol folds" in captured.err and "all 3 sequences are played" in captured.err
     config = json.loads((tmp_path / "out" / "config.json").read_text())["run"]
     assert config["split"] == "all" and config["folds"] is None
     assert sorted(p.stem for p in (tmp_path / "out").glob("*.txt")) == ["A", "B", "C"]
-    assert main(["run", "--tracker", "iou", "--dataset", f"mot:{root}", "--fold", "0", "-o", str(tmp_path / "o2")]) == 2
-    assert "--fold 0:" in capsys.readouterr().err
+    for asked in (["--fold", "0"], ["--fold", "all"], ["--split", "validation"]):  # refused alike, before any output
+        assert main(["run", "--tracker", "iou", "--dataset", f"mot:{root}", *asked, "-o", str(tmp_path / "o2")]) == 2
+        assert f"{' '.join(asked)}:" in capsys.readouterr().err and not (tmp_path / "o2").exists()

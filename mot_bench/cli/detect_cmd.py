@@ -28,12 +28,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--detector-param", action="append", default=[], metavar="NAME=VALUE", help="detector hyper-parameter")
     p.add_argument("--dataset", default="synthetic", metavar="SPEC", help="dataset spec (default synthetic)")
     p.add_argument("--split", default=None, help="learning | validation | test | all (default test; a dataset without "
-                   "protocol folds plays every sequence and says so)")
+                   "protocol folds plays every sequence: --split and --fold are refused there)")
     p.add_argument("--fold", default=None, help="fold number(s), e.g. 2 or 0,2, or 'all' (protocol datasets; default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of a seeded detector such as the oracle (default 0)")
     p.add_argument("--output", "-o", default=None, metavar="DIR", help="write det files, metrics.json and pr_curve.png here")
     p.add_argument("--json", action="store_true", help="print the combined scores as one JSON object")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", "--quiet", "-q", action="store_true",
+                   help="no progress on stderr (otherwise a bar on a terminal, a status line every 10 s elsewhere)")
     p.set_defaults(func=main)
 
 
@@ -46,9 +47,10 @@ def _fmt(key: str, value: Any, std: Any = None) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from mot_bench import plugins
+    from mot_bench.data.checks import warn
+    from mot_bench.run.models import model_warnings
+    from mot_bench.run.progress import Progress
     from mot_bench.data.specs import load_dataset
     from mot_bench.detection.benchmark import (
         SUMMARY_KEYS, build_detector, run_detector, score_fold, summarise, write_detections,
@@ -71,25 +73,31 @@ def main(args: argparse.Namespace) -> int:
                               "against annotations")
     # every fold's detector first: a fold without a checkpoint fails before any work
     detectors = {f: build_detector(args.detector, list(args.detector_param), f) for f in folds}
+    warnings = model_warnings([("detectors", args.detector, d) for d in detectors.values()], dataset)
+    for line in warnings:
+        warn(line)
     total = sum(dataset[n].info.length for seqs in names.values() for n in seqs)
     out = Path(args.output) if args.output else None
     per_fold: dict[str, dict[str, Any]] = {}
-    bar = tqdm(total=total, unit="frame", desc=f"{args.detector}", file=sys.stderr,
-               disable=args.no_progress or args.json or None, leave=False)
+    # a bar on a terminal, a status line every $MOT_BENCH_PROGRESS_INTERVAL s elsewhere: as mot-bench run
+    bar = Progress(total, sum(len(seqs) for seqs in names.values()), args.detector, enabled=not args.no_progress)
     results = []
     try:
         for fold in folds:
             result = run_detector(dataset, detectors[fold], args.detector, fold, split, args.seed,
-                                  on_frame=lambda: bar.update(1))
+                                  on_frame=bar.frame, on_sequence=bar.cell_done)
             results.append(result)
             per_fold["all" if fold is None else f"fold{fold}"] = score_fold(dataset, result)
-    finally:
-        bar.close()
+    except BaseException:
+        bar.close(final_line=False)
+        raise
+    bar.close()
     combined = summarise(per_fold)
     report = {
         "detector": args.detector, "detector_params": list(args.detector_param), "dataset": dataset.spec,
         "split": split, "folds": list(folds), "seed": args.seed, **combined,
         "per_fold": {k: {m: v for m, v in s.items() if m != "curve"} for k, s in per_fold.items()},
+        "warnings": warnings,
     }
     if out is not None:
         from mot_bench.detection.plots import pr_curve_png
@@ -109,7 +117,8 @@ def main(args: argparse.Namespace) -> int:
         widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
         for r in [header] + rows:
             print("  ".join(c.rjust(w) for c, w in zip(r, widths)))
-        print("AP, Precision, Recall in percent (IoU 0.5); fps = the detector's own time per frame")
+        print("AP, Precision, Recall in percent (IoU 0.5); fps = the detector's own time per frame; boxes_per_frame = "
+              "every box it gave (trackers apply their own score threshold)")
         if out is not None:
             print(f"detections written to {out}")
     return 0

@@ -17,7 +17,9 @@ one line on stderr and exit status 2. So is a number that would be meaningless: 
 (evaluated) rows, and ground-truth or result rows past the sequence's last frame when it is known
 (``seqinfo.ini``'s ``seqLength`` beside a MOTChallenge ``gt/gt.txt``). Result rows past the last annotated
 frame when the length is unknown, boxes wholly outside a known image and an empty result file are
-scored with a warning line giving the count. For folders, ``--keep-going`` scores the sequences that
+scored with a warning line giving the count, and so is a result file that may belong to another sequence (named
+for another, or ending far before the ground truth's last frame); ``--json`` carries each warning line in
+``warnings``. For folders, ``--keep-going`` scores the sequences that
 can be scored, lists the others (``--json``: ``"failed": [{"file": "<seq>", "reason": ...}]``,
 ``"partial": true``) and exits 1.
 """
@@ -139,21 +141,27 @@ def sequence_facts(gt_path: Path, fmt: str) -> tuple[int | None, tuple[int, int]
     return info.length, (info.width, info.height), f"seqLength of {seqinfo}"
 
 
-def evaluate_files(gt_path: Path, results_path: Path, rd: Readers, fmt: str = "mot") -> dict[str, Any]:
-    """Score one result file; refuses what would give a meaningless number (see the module docstring)."""
-    from mot_bench.data.checks import check_ground_truth, check_results_fit
+def evaluate_files(gt_path: Path, results_path: Path, rd: Readers, fmt: str = "mot",
+                   name: str | None = None, warnings: list[str] | None = None) -> dict[str, Any]:
+    """Score one result file; refuses what would give a meaningless number (see the module docstring). What it
+    warns of (a file that may belong to another sequence ``name``) is appended to ``warnings``."""
+    from mot_bench.data.checks import check_ground_truth, check_results_fit, pairing_warnings
     from mot_bench.metrics import evaluate_sequence
 
     length, size, source = sequence_facts(gt_path, fmt)
     gt = rd[0](gt_path)
     check_ground_truth(gt, gt_path, length, source)
     tracks = rd[1](results_path)
-    check_results_fit(tracks, results_path, gt, length, size, source)
+    said = check_results_fit(tracks, results_path, gt, length, size, source)
+    said += pairing_warnings(name or sequence_name(gt_path), gt, results_path, tracks,
+                             () if name is not None else sibling_sequences(gt_path))
+    if warnings is not None:
+        warnings += said
     return evaluate_sequence(gt, tracks)
 
 
-def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, fmt: str = "mot", keep_going: bool = False
-                     ) -> tuple[dict[str, Any], dict[str, Any] | None, list[dict[str, Any]]]:
+def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, fmt: str = "mot", keep_going: bool = False,
+                     warnings: list[str] | None = None) -> tuple[dict[str, Any], dict[str, Any] | None, list[dict[str, Any]]]:
     """(per-sequence results, combined result or None, failures) of every GT sequence of ``gt_dir``.
 
     Without ``keep_going`` the first sequence that cannot be scored raises; with it, it is listed in the
@@ -175,12 +183,22 @@ def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, fmt: str = "m
         try:
             if not result_path.is_file():
                 raise DatasetFormatError(f"no result file for sequence {name}", result_path)
-            per_seq[name] = evaluate_files(gt_path, result_path, rd, fmt)
+            per_seq[name] = evaluate_files(gt_path, result_path, rd, fmt, name, warnings)
         except MotBenchError as exc:
             if not keep_going:
                 raise
             failed.append(failure("file", name, str(exc)))
     return per_seq, (combine(list(per_seq.values())) if per_seq else None), failed
+
+
+def sibling_sequences(gt_path: Path) -> list[str]:
+    """The other sequences beside a single GT file's: ``<split>/<other>/gt/gt.txt`` folders, or ``<other>.txt``
+    annotation files in its folder (what a mis-paired result file would be named for)."""
+    if gt_path.name == "gt.txt":
+        folder = gt_path.parent.parent if gt_path.parent.name == "gt" else gt_path.parent
+        split = folder.parent
+        return [p.name for p in split.iterdir() if p.is_dir() and p != folder] if split.is_dir() else []
+    return [p.stem for p in gt_path.parent.glob("*.txt") if p != gt_path]
 
 
 def sequence_name(gt_path: Path) -> str:
@@ -222,20 +240,22 @@ def main(args: argparse.Namespace) -> int:
             f"--gt is {kinds[gt.is_dir()]} but --results is {kinds[results.is_dir()]}: give two files or two folders"
         )
     rd = readers(args.format, args.benchmark, args.wh_order)
+    warnings: list[str] = []
     if not gt.is_dir():
-        result = evaluate_files(gt, results, rd, args.format)
+        result = evaluate_files(gt, results, rd, args.format, warnings=warnings)
         if args.json:
-            print(json.dumps(public(result), allow_nan=False))
+            print(json.dumps({**public(result), "warnings": warnings}, allow_nan=False))
         else:
             print(format_table({sequence_name(gt): result}))
             print(f"metrics version {METRICS_VERSION}")
         return 0
     allow = getattr(args, "allow_partial", False)
-    per_seq, combined, failed = evaluate_folders(gt, results, rd, args.format, getattr(args, "keep_going", False) or allow)
+    per_seq, combined, failed = evaluate_folders(gt, results, rd, args.format, getattr(args, "keep_going", False) or allow,
+                                                 warnings)
     report(failed, len(per_seq) + len(failed), "sequence")
     if args.json:
         out = {"combined": public(combined) if combined is not None else None,
-               "sequences": {n: public(r) for n, r in per_seq.items()}}
+               "sequences": {n: public(r) for n, r in per_seq.items()}, "warnings": warnings}
         print(json.dumps(mark(out, failed), allow_nan=False))
     else:
         rows = {**per_seq, **({"COMBINED (partial)" if failed else "COMBINED": combined} if combined else {})}

@@ -7,6 +7,7 @@ difference above 0.01 px removes the file and exits non-zero.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -37,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     from mot_bench import plugins
     from mot_bench.detection.onnx_export import export_onnx, probe_frame
+    from mot_bench.detectors.onnx import FINGERPRINT_KEY
     from mot_bench.detectors.centernet import CenterNetDetector
 
     cls = plugins.resolve("detectors", args.detector).load()
@@ -46,7 +48,9 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".onnx":
         raise ConfigError(f"--out {out}: the file name must end in .onnx")
-    export_onnx(det.predictor.model, out)
+    fingerprint = det.training_fingerprint()
+    export_onnx(det.predictor.model, out,
+                {FINGERPRINT_KEY: json.dumps(fingerprint, sort_keys=True)} if fingerprint is not None else None)
     if not args.no_check:
         from mot_bench.detection.onnx_export import runtime_difference
         from mot_bench.detectors.onnx import OnnxDetector

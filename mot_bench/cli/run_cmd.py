@@ -27,7 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="registered tracker name (see 'mot-bench list') or module:Class (a module in the current "
                         "folder is found as with python -m)")
     p.add_argument("--dataset", default="synthetic", help="dataset spec (default: synthetic, the embedded benchmark)")
-    p.add_argument("--split", default="test", help="learning | validation | test | all (default: test)")
+    p.add_argument("--split", default=None,
+                   help="learning | validation | test | all (protocol datasets; default: test). A dataset without "
+                        "protocol folds plays every sequence: --split and --fold are refused there")
     p.add_argument("--fold", default=None, help="fold number(s), e.g. 2 or 0,2, or 'all' (protocol datasets; default 0)")
     p.add_argument("--detector", default=None,
                    help="detection source (default: file when every sequence has its detection file; oracle for "
@@ -86,9 +88,11 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         json.dump(outcome.report_json(), sys.stdout, sort_keys=True)
         sys.stdout.write("\n")
-    else:
+    elif outcome.scored or not outcome.ok_cells():
         print(format_run_table(outcome))
         print(f"results written to {outcome.output}")
+    else:  # a video without ground truth: what was made, never an empty table
+        print(outcome.unscored_line())
     failed, total = outcome.failed_cells(), len(outcome.results)
     for res in failed:
         note(f"{res.cell.key} failed: {res.error}")

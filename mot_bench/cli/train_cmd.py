@@ -201,7 +201,7 @@ def main(args: argparse.Namespace) -> int:
                  "patch_fingerprint": fold.fingerprint, "dataset_meta": meta}
         if args.protocol == "ood":  # the held-out identities, so OOD evaluation can check it never saw them
             extra["ood_identities"] = [int(p) for p in fold.split.ood_identities]
-    from mot_bench.reid.fingerprint import dataset_fingerprint
+    from mot_bench.data.fingerprint import dataset_fingerprint
 
     extra["fingerprint"] = dataset_fingerprint(dataset)  # which people it learns: checked where it is applied
     result = train_model(settings, learning, out, validation, resume=args.resume, extra_config=extra,

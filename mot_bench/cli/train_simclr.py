@@ -97,7 +97,7 @@ def main(args: argparse.Namespace) -> int:
     labelled = _has_gt(dataset)
     source = args.patch_source or ("gt" if labelled and args.detector is None else "detector")
     detector_name = None
-    from mot_bench.reid.fingerprint import dataset_fingerprint
+    from mot_bench.data.fingerprint import dataset_fingerprint
 
     extra: dict[str, Any] = {"dataset": dataset.spec, "protocol_task": args.protocol, "patch_source": source,
                              "dataset_meta": dataset_meta(dataset), "fingerprint": dataset_fingerprint(dataset)}

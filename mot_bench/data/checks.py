@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
@@ -129,6 +130,32 @@ def check_results_fit(tracks: Tracks, path: str | Path, gt: GroundTruth, length:
             warnings.append(
                 f"{path}: {int(outside.sum())} of {len(tracks)} result boxes lie wholly outside the "
                 f"{size[0]}x{size[1]} image; they count as false positives")
+    for message in warnings:
+        warn(message)
+    return warnings
+
+
+#: a result file ending more than this share of the ground truth's frames before its last annotated frame is said
+#: to (a tracker loses people at times, but rarely everyone for a tenth of a video)
+EARLY_END_SHARE = 0.1
+
+
+def pairing_warnings(gt_name: str, gt: GroundTruth, results_path: str | Path, tracks: Tracks,
+                     other_sequences: Iterable[str] = ()) -> list[str]:
+    """What suggests that a result file belongs to another sequence than its ground truth ``gt_name``: a file named
+    for one of ``other_sequences`` (the ground truth's sibling sequences), or rows ending far before the last
+    annotated frame. A file of another name (``test.txt``) says nothing. Scored anyway (the user may mean it); each
+    is one line, printed and returned."""
+    warnings: list[str] = []
+    stem = Path(results_path).stem
+    if stem.lower() != gt_name.lower() and stem.lower() in {o.lower() for o in other_sequences}:
+        warnings.append(f"{results_path}: the result file is named {stem!r} but is scored against the ground truth "
+                        f"of {gt_name!r}: mis-paired files?")
+    if len(tracks) and len(gt):
+        first, last, end = int(gt.frames.min()), int(gt.frames.max()), int(tracks.frames.max())
+        if last - end > max(1, EARLY_END_SHARE * (last - first + 1)):
+            warnings.append(f"{results_path}: the results end at frame {end} of the ground truth's {last} "
+                            f"({gt_name}): a result file of a shorter sequence?")
     for message in warnings:
         warn(message)
     return warnings

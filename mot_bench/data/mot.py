@@ -479,7 +479,12 @@ def load_sequence(seq_dir: str | Path, benchmark: str = "auto", det_name: str = 
     for message in warnings:
         warn(message)
     meta["warnings"] = warnings
-    return Sequence(info, frames, gt, dets, meta=meta)
+    sources = {"seqinfo": seqinfo, "gt": gt_path, "detections": det_path}
+    sources = {role: str(path) for role, path in sources.items() if path.exists()}
+    frames_path = getattr(frames, "what", None) or getattr(frames, "folder", None) or getattr(frames, "path", None)
+    if frames_path is not None:
+        sources["frames"] = str(frames_path)
+    return Sequence(info, frames, gt, dets, meta=meta, sources=sources)
 
 
 def load_mot(root: str | Path, skip_bad: bool = False, benchmark: str = "auto", det_name: str = "det.txt") -> Dataset:

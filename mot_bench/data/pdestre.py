@@ -491,7 +491,8 @@ def load_pdestre(
         meta: dict[str, object] = {
             "day": day, "annotation": str(ann), "video": None if video is None else str(video), "wh_order": wh_order,
         }
-        seq = Sequence(info=info, frames=frames, gt=gt, identities=_identity_meta(gt, day), meta=meta)
+        sources = {"annotation": str(ann), **({} if video is None else {"video": str(video)})}
+        seq = Sequence(info=info, frames=frames, gt=gt, identities=_identity_meta(gt, day), meta=meta, sources=sources)
         warnings: list[str] = []
         from mot_bench.data.checks import note_unscorable
 

@@ -238,7 +238,10 @@ class Sequence:
     gt: GroundTruth | None = None
     detections: Detections | None = None
     identities: dict[int, IdentityMeta] = field(default_factory=dict)
-    meta: dict[str, Any] = field(default_factory=dict)  # e.g. {"day": "08-11-2019"} or source paths
+    meta: dict[str, Any] = field(default_factory=dict)  # e.g. {"day": "08-11-2019"}
+    #: every file or folder the loader read for this sequence, by role ("gt", "detections", "seqinfo", "frames",
+    #: "annotation", ...): what a run's cell key digests (:mod:`mot_bench.provenance`), so an edited file is noticed
+    sources: dict[str, str] = field(default_factory=dict)
 
     @property
     def name(self) -> str:

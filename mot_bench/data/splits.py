@@ -250,6 +250,14 @@ def identities_are_global(dataset: Dataset) -> bool:
     return dataset.kind in GLOBAL_IDENTITY_KINDS
 
 
+def has_identity_gallery(dataset: Dataset) -> bool:
+    """Whether a tracker's gallery identities can be compared with the dataset's people: only where ids name
+    people across sequences (:func:`identities_are_global`). A MOT or VisDrone folder numbers its tracks per
+    sequence, and open-world scores on it would compare unrelated numbers (a synthetic-trained vMF printed ReID-Acc
+    0.0 on MOT15)."""
+    return identities_are_global(dataset)
+
+
 def tracklet_sizes(dataset: Dataset) -> dict[Unit, int]:
     """Evaluated GT rows per (identity, day), identities >= 0; reads annotations only."""
     sizes: dict[Unit, int] = defaultdict(int)

@@ -296,5 +296,6 @@ def load_video(path: str | Path, fps: float | None = None, count: str = "header"
             raise ConfigError(f"fps must be a positive number, not {fps!r}")
         rate = float(fps)
     info = SequenceInfo(name=name, fps=rate, width=frames.width, height=frames.height, length=len(frames), dataset="video")
-    sequence = Sequence(info=info, frames=frames, gt=None, detections=None, meta={"source": str(path)})
+    sequence = Sequence(info=info, frames=frames, gt=None, detections=None, meta={"source": str(path)},
+                        sources={"frames": str(path)})
     return Dataset(spec=f"video:{path}", kind="video", sequences={name: sequence}, root=str(path))

@@ -247,7 +247,8 @@ def _load_sequence(root: Path, folder: Path, annotations: Path | None) -> Sequen
         name=name, fps=VISDRONE_FPS, width=frames.width, height=frames.height, length=len(frames),
         dataset="visdrone",
     )
-    return Sequence(info=info, frames=frames, gt=gt, detections=None, meta=meta)
+    sources = {"frames": str(folder), **({"annotation": meta["annotation"]} if "annotation" in meta else {})}
+    return Sequence(info=info, frames=frames, gt=gt, detections=None, meta=meta, sources=sources)
 
 
 def load_visdrone(root: str | Path, skip_bad: bool = False) -> Dataset:

@@ -24,7 +24,8 @@ from mot_bench.detectors.base import episode_seed
 from mot_bench.errors import ConfigError
 from mot_bench.protocol import check_file_name, select_sequences
 
-SUMMARY_KEYS = ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible", "Precision", "Recall", "fps")
+SUMMARY_KEYS = ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible", "Precision", "Recall", "fps",
+                "boxes_per_frame")
 
 
 @dataclass
@@ -47,9 +48,10 @@ def build_detector(detector: str, params: list[str], fold: int | None) -> Any:
 
 
 def run_detector(dataset: Dataset, det: Any, name: str, fold: int | None, split: str, seed: int = 0,
-                 on_frame: Callable[[], None] | None = None) -> FoldDetections:
+                 on_frame: Callable[[], None] | None = None,
+                 on_sequence: Callable[[int], None] | None = None) -> FoldDetections:
     """Detections of every frame of the ``split`` sequences of ``fold`` by ``det`` (called ``name`` in errors),
-    and the detector's own time."""
+    and the detector's own time; ``on_frame()`` after each frame, ``on_sequence(length)`` after each sequence."""
     pixels = bool(getattr(det, "needs_frames", False))
     out: dict[str, Detections] = {}
     frames, seconds = 0, 0.0
@@ -74,6 +76,8 @@ def run_detector(dataset: Dataset, det: Any, name: str, fold: int | None, split:
         out[seq_name] = Detections(np.concatenate(rows) if rows else np.zeros(0),
                                np.concatenate(boxes) if boxes else np.zeros((0, 4)),
                                np.concatenate(scores) if scores else np.zeros(0))
+        if on_sequence is not None:
+            on_sequence(seq.info.length)
     return FoldDetections(fold, out, frames, seconds)
 
 
@@ -89,6 +93,7 @@ def score_fold(dataset: Dataset, result: FoldDetections) -> dict[str, Any]:
     scores = detection_scores(gt, det)
     scores["fps"] = result.frames / result.seconds if result.seconds > 0 else None
     scores["frames"] = result.frames
+    scores["boxes_per_frame"] = sum(len(d) for d in result.detections.values()) / result.frames if result.frames else None
     return scores
 
 

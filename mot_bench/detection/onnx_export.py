@@ -24,8 +24,15 @@ OPSET = 17
 PROBE_HW = (368, 640)  # a 640x360 frame after padding to a multiple of 16
 
 
-def export_onnx(model: CenterNetSmall, path: str | Path) -> Path:
-    """Write ``model`` (eval mode) as ONNX to ``path``, atomically."""
+def export_onnx(model: CenterNetSmall, path: str | Path, metadata: dict[str, str] | None = None) -> Path:
+    """Write ``model`` (eval mode) as ONNX to ``path``, atomically, with ``metadata`` as the model's metadata
+    properties (e.g. :data:`mot_bench.detectors.onnx.FINGERPRINT_KEY`). Needs the ``onnx`` package (``pip install 'mot-bench[onnx]'``)."""
+    try:
+        import onnx
+    except ImportError:
+        from mot_bench.errors import ConfigError
+
+        raise ConfigError("export needs the onnx package: pip install 'mot-bench[onnx]'") from None
     model = model.eval()
     buffer = io.BytesIO()
     with warnings.catch_warnings():
@@ -34,8 +41,11 @@ def export_onnx(model: CenterNetSmall, path: str | Path) -> Path:
                           output_names=list(OUTPUTS), opset_version=OPSET,
                           dynamic_axes={INPUT: {0: "batch", 2: "height", 3: "width"},
                                         **{o: {0: "batch", 2: "h4", 3: "w4"} for o in OUTPUTS}})
+    graph = onnx.load_from_string(buffer.getvalue())
+    for key, value in sorted((metadata or {}).items()):
+        graph.metadata_props.add(key=key, value=value)
     path = Path(path)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_bytes_atomic(path, graph.SerializeToString())
     return path
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from mot_bench.data.sequence import Sequence
 from mot_bench.detectors.base import Detector
 from mot_bench.errors import ConfigError
+from mot_bench.threads import ThreadPolicy
 
 #: ``regress``'s window: the previous box's centre +- this fraction of its width and height (decode.relocalise)
 REGRESS_WINDOW = 0.3
@@ -29,8 +30,11 @@ class CenterNetDetector(Detector):
         min_score: drop peaks scoring below this (default 0.05: a low threshold, so AP sees the whole curve and
             the trackers apply their own thresholds).
         nms_iou: IoU of cv2.dnn.NMSBoxes over the peaks (default 0.6; 1 = no NMS, CenterNet's own setting).
-        threads: torch CPU threads (default 0: leave the process's setting; >= 15 fps at 640x360 needs about 1
-            free core, see BENCHMARKS.md).
+        threads: torch CPU threads (:class:`mot_bench.threads.ThreadPolicy`; default 1). The network's float
+            results differ in the last bits between thread counts (1e-6 on its heatmap), so a count that followed
+            the machine's load would move boxes: the default is fixed, and 1 thread is within a few percent of 2 on
+            an idle 2-core machine and never collapses beside other work (BENCHMARKS.md, bench_detect_threads).
+            0 adapts to the free cores (fastest on a shared machine; boxes then may differ between runs).
         regress_window: the re-localisation window of ``regress`` (default 0.3: the previous box's centre +- 0.3 of
             its width and height; :func:`mot_bench.detection.decode.relocalise` says why).
 
@@ -42,24 +46,30 @@ class CenterNetDetector(Detector):
     needs_frames = True
 
     def __init__(self, model: str = "centernet", fold: int = 0, min_score: float = 0.05, nms_iou: float = 0.6,
-                 threads: int = 0, regress_window: float = REGRESS_WINDOW) -> None:
+                 threads: int = 1, regress_window: float = REGRESS_WINDOW) -> None:
         from mot_bench.detection.checkpoint import COMMITTED, committed_path, load_detector
         from mot_bench.detection.predict import Predictor
 
-        if threads < 0:
-            raise ConfigError(f"threads must be >= 0 (0: the process's torch threads), got {threads}")
         if not regress_window > 0:
             raise ConfigError(f"regress_window must be > 0 (a fraction of the box's size), got {regress_window}")
         self.model_ref, self.fold, self.threads = model, int(fold), int(threads)
+        self.policy = ThreadPolicy(self.threads)
         self.regress_window = float(regress_window)
         path = committed_path(model, self.fold) if model in COMMITTED else Path(model)
         self.path = path
         net, self.config = load_detector(path)
-        #: the weights file scored (the leaderboard records its SHA-256)
+        #: the weights file scored (the leaderboard records its SHA-256; a run's cell key digests it)
         self.checkpoint_file = path / "model.pt" if path.is_dir() else path
+        self.model_files = {"detector weights": self.checkpoint_file}
         self.predictor = Predictor(net, min_score=min_score, nms_iou=nms_iou)
         self._dense: tuple[int, tuple[int, ...], Any] | None = None  # (frame number, frame shape, dense outputs)
         self.network_passes = 0  # frames the network ran on since reset (a cached frame is not run again)
+
+    def training_fingerprint(self) -> dict[str, Any] | None:
+        """What the checkpoint learned from (the harness warns when it meets another kind of data)."""
+        from mot_bench.data.fingerprint import recorded_fingerprint
+
+        return recorded_fingerprint(self.config)
 
     def reset(self, sequence: Sequence, seed: int = 0) -> None:
         super().reset(sequence, seed)
@@ -73,16 +83,7 @@ class CenterNetDetector(Detector):
         shape = tuple(getattr(frame, "shape", ()))
         if self._dense is not None and self._dense[0] == frame_number and self._dense[1] == shape:
             return self._dense[2]
-        if self.threads:
-            import torch
-
-            old = torch.get_num_threads()
-            torch.set_num_threads(self.threads)
-            try:
-                dense = self.predictor.dense([frame])
-            finally:
-                torch.set_num_threads(old)
-        else:
+        with self.policy.torch():
             dense = self.predictor.dense([frame])
         self.network_passes += 1
         self._dense = (int(frame_number), shape, dense)

@@ -20,6 +20,7 @@ import numpy as np
 
 from mot_bench.data.sequence import Sequence
 from mot_bench.detectors.base import Detector
+from mot_bench.threads import ThreadPolicy
 from mot_bench.errors import ConfigError, MotBenchError, PluginError
 
 FORMATS = ("auto", "centernet", "yolov5", "yolov8")
@@ -30,9 +31,10 @@ class OnnxModelError(MotBenchError):
     """An ONNX file that is missing, unreadable, or whose outputs match no known layout."""
 
 
-def _session(path: str, threads: int) -> Any:
+def _session(path: str, policy: ThreadPolicy) -> Any:
+    """The policy's session of ``path``; a missing onnxruntime, file or unreadable model is one line."""
     try:
-        import onnxruntime as ort
+        import onnxruntime  # noqa: F401 - the one-line error when it is missing
     except ImportError:
         raise PluginError("the onnx detector needs onnxruntime: pip install 'mot-bench[onnx]'") from None
     file = Path(path)
@@ -40,12 +42,8 @@ def _session(path: str, threads: int) -> Any:
         raise ConfigError("the onnx detector needs --detector-param model=FILE.onnx")
     if not file.is_file():
         raise OnnxModelError(f"{file}: no such ONNX file")
-    options = ort.SessionOptions()
-    if threads:
-        options.intra_op_num_threads = int(threads)
-        options.inter_op_num_threads = 1
     try:
-        return ort.InferenceSession(str(file), sess_options=options, providers=["CPUExecutionProvider"])
+        return policy.onnx_session(str(file))
     except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types for unreadable files
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise OnnxModelError(f"{file}: not a readable ONNX model ({first[:200]})") from None
@@ -101,6 +99,10 @@ def decode_yolo(output: np.ndarray, layout: str, person_class: int, min_score: f
     return np.column_stack([r[:, 0] - r[:, 2] / 2, r[:, 1] - r[:, 3] / 2, r[:, 2], r[:, 3], s])
 
 
+#: the ONNX metadata key holding a checkpoint's training-data fingerprint (JSON), written by ``mot-bench export``
+FINGERPRINT_KEY = "mot_bench_fingerprint"
+
+
 class OnnxDetector(Detector):
     """A person detector exported to ONNX (YOLOv5, YOLOv8 / YOLO11, or this project's own), run by ONNX Runtime.
 
@@ -113,13 +115,14 @@ class OnnxDetector(Detector):
         min_score: drop boxes scoring below this (default 0.05, for the whole AP curve; trackers threshold again).
         nms_iou: IoU of cv2.dnn.NMSBoxes (default 0.6 for centernet, as the PyTorch detector; 0.45 for YOLO,
             Ultralytics' default; 1 = no NMS).
-        threads: ONNX Runtime intra-op threads (default 0: its own choice).
+        threads: ONNX Runtime intra-op threads (:class:`mot_bench.threads.ThreadPolicy`; default 1, fixed, without
+            spinning: as the centernet detector, and for the same reasons; 0 adapts to the free cores).
     """
 
     needs_frames = True
 
     def __init__(self, model: str = "", format: str = "auto", input_size: int = 640, person_class: int = 0,
-                 min_score: float = 0.05, nms_iou: float | None = None, threads: int = 0) -> None:
+                 min_score: float = 0.05, nms_iou: float | None = None, threads: int = 1) -> None:
         if format not in FORMATS:
             raise ConfigError(f"format={format!r}: expected one of {', '.join(FORMATS)}")
         if input_size < 32 or input_size % 32:
@@ -128,10 +131,9 @@ class OnnxDetector(Detector):
             raise ConfigError(f"person_class must be >= 0, got {person_class}")
         if not 0.0 <= min_score <= 1.0:
             raise ConfigError(f"min_score must be in [0, 1], got {min_score}")
-        if threads < 0:
-            raise ConfigError(f"threads must be >= 0, got {threads}")
         self.model_path = model
-        self.session = _session(model, threads)
+        self.policy = ThreadPolicy(threads)
+        self.session = _session(model, self.policy)
         inputs = self.session.get_inputs()
         if len(inputs) != 1:
             raise ConfigError(f"{model}: expected one image input, the model has {len(inputs)}")
@@ -152,6 +154,18 @@ class OnnxDetector(Detector):
         if not 0.0 < self.nms_iou <= 1.0:
             raise ConfigError(f"nms_iou must be in (0, 1] (1 = no NMS), got {self.nms_iou}")
 
+    def training_fingerprint(self) -> dict[str, Any] | None:
+        """The training-data fingerprint ``mot-bench export`` writes into the model's metadata (None for an export
+        of another origin: a YOLO model says nothing of its data)."""
+        import json
+
+        raw = self.session.get_modelmeta().custom_metadata_map.get(FINGERPRINT_KEY)
+        try:
+            found = json.loads(raw) if raw else None
+        except ValueError:
+            return None
+        return found if isinstance(found, dict) else None
+
     def reset(self, sequence: Sequence, seed: int = 0) -> None:
         super().reset(sequence, seed)
 
@@ -167,14 +181,14 @@ class OnnxDetector(Detector):
             from mot_bench.detection.decode import peaks
 
             x = frames_to_tensor([frame]).numpy()
-            heat, size, offset = self.session.run(None, {self.input_name: x})
+            heat, size, offset = self.policy.onnx_session(self.model_path).run(None, {self.input_name: x})
             dets = peaks(torch.from_numpy(heat), torch.from_numpy(size), torch.from_numpy(offset),
                          min_score=self.min_score)[0]
             return nms(dets, self.nms_iou)
         frames_to_tensor([frame])  # the same input checks (RGB uint8 (H, W, 3))
         image, scale, (dx, dy) = letterbox(frame, self.input_hw)
         x = np.ascontiguousarray(image.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-        output = self.session.run(None, {self.input_name: x})[0]
+        output = self.policy.onnx_session(self.model_path).run(None, {self.input_name: x})[0]
         dets = decode_yolo(output, self.layout, self.person_class, self.min_score)
         dets[:, 0] = (dets[:, 0] - dx) / scale
         dets[:, 1] = (dets[:, 1] - dy) / scale

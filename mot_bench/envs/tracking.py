@@ -43,6 +43,7 @@ Invalid actions raise :class:`~mot_bench.errors.ActionError` naming the problem;
 """
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -81,8 +82,8 @@ class TrackingEnv(gym.Env):
     def __init__(
         self,
         dataset: str | Dataset = "synthetic",
-        split: str = "test",
-        fold: int | None = 0,
+        split: str | None = None,
+        fold: int | None = None,
         sequences: list[str] | None = None,
         detector: Any = "oracle",
         detector_params: dict[str, Any] | None = None,
@@ -101,11 +102,13 @@ class TrackingEnv(gym.Env):
         self.render_mode = render_mode
         self.dataset = dataset if isinstance(dataset, Dataset) else load_dataset(dataset)
         if sequences is None:
-            if not protocol_mod.has_protocol(self.dataset):
-                # the one split/fold rule (mot_bench.protocol.select): no folds, every video, and said so
-                gym.logger.warn(protocol_mod.select(self.dataset, split, None).note or "")
-                split, fold = "all", None
-            sequences = protocol_mod.select_sequences(self.dataset, split, fold, protocol)
+            # the one split/fold rule (mot_bench.protocol.select): on data without folds, every video, said so
+            selection = protocol_mod.select(self.dataset, split, fold, protocol=protocol)
+            if selection.note:
+                gym.logger.warn(selection.note)
+            if len(selection.folds) != 1:
+                raise ConfigError(f"fold={fold!r}: an environment plays one fold; make one per fold")
+            sequences = protocol_mod.select_sequences(self.dataset, selection.split, selection.folds[0], protocol)
         unknown = [s for s in sequences if s not in self.dataset.sequences]
         if unknown:
             raise ConfigError(f"unknown sequence(s) {', '.join(unknown)} in dataset {self.dataset.spec!r}")
@@ -216,6 +219,7 @@ class TrackingEnv(gym.Env):
         self._return = 0.0
         self._last_frame_image: np.ndarray | None = None
         self._scorer = None
+        self.detector_seconds = 0.0  # the detector's own time this episode (detect calls), for speed reports
         self._gt_total = int(seq.gt.evaluated.sum()) if seq.gt is not None else 0
         if seq.gt is not None and self.reward_mode == "frame":
             from mot_bench.metrics import SequenceScorer
@@ -240,8 +244,10 @@ class TrackingEnv(gym.Env):
         t = min(self._t, self._length)
         image = self._decode(t) if self._needs_pixels else None
         self._last_frame_image = image
+        started = time.perf_counter()
         dets = np.asarray(self.detector.detect(t, image if self._detector_needs_frames else None),
                           dtype=np.float64).reshape(-1, 5)
+        self.detector_seconds += time.perf_counter() - started
         obs: dict[str, Any] = {}
         if self.with_frames:
             obs["frame"] = image

@@ -164,7 +164,8 @@ class ClearFamily(MetricFamily):
     name = "clear"
     counts_key = None
     keys = (
-        MetricKey("MOTA", "ratio", show=_show(run=0, leaderboard=0, eval=0, report=0, report_folds=0, report_bars=0)),
+        MetricKey("MOTA", "ratio", show=_show(run=0, leaderboard=0, eval=0, report=0, report_folds=0, report_bars=0),
+                  undefined="no ground-truth box to score"),
         MetricKey("MOTP", "ratio", show=_show(run=1, leaderboard=1, eval=1, report=5, report_folds=3, report_bars=5)),
         MetricKey("IDF1", "ratio", show=_show(run=2, leaderboard=2, eval=2, report=1, report_folds=1, report_bars=1)),
         MetricKey("IDP", "ratio", show=_show(eval=3)),

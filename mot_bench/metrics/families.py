@@ -42,6 +42,12 @@ def display_keys(display: str, families: Iterable[MetricFamily] = FAMILIES) -> t
     return tuple(name for _, _, name in sorted(shown))
 
 
+def undefined_reason(name: str) -> str | None:
+    """Why ``name`` can be undefined (``-`` in a table), as its family declares; None where it says nothing."""
+    found = [k for k in all_keys() if k.name == name]
+    return found[0].undefined if found else None
+
+
 def heading(name: str) -> str:
     """A key's column heading (its short form where it has one: ``Prcn`` for Precision)."""
     return key(name).heading or name

@@ -44,6 +44,7 @@ class MetricKey:
     position in it (displays order their columns by position; see :data:`DISPLAYS`). ``heading``: a shorter
     column heading where a display has one. ``optional``: the value can be undefined (None, null in JSON).
     ``better``: ``"higher"`` or ``"lower"`` (what a report marks as best), None where neither is (GT, PT).
+    ``undefined``: when the value is undefined (shown as ``-``), the reason tables print beneath themselves.
     """
 
     name: str
@@ -53,6 +54,7 @@ class MetricKey:
     heading: str | None = None
     optional: bool = False
     better: Literal["higher", "lower"] | None = "higher"
+    undefined: str | None = None
 
     def __post_init__(self) -> None:
         unknown = set(self.show) - set(DISPLAYS)

@@ -157,9 +157,16 @@ class OpenWorldFamily(MetricFamily):
     required = False
     per_frame = False
     keys = (
-        MetricKey("ReID-Acc", "ratio", optional=True, show={"run": 8, "leaderboard": 10}),
-        MetricKey("OOD-AUC-PR", "ratio", optional=True, show={"run": 9}),
-        MetricKey("UnknownAsKnown", "count", better="lower", show={"run": 10}),
+        MetricKey("ReID-Acc", "ratio", optional=True, show={"run": 8, "leaderboard": 10},
+                  undefined="no matched box of a person in the tracker's gallery; or not scored: the data numbers "
+                            "its identities per sequence (MOT, VisDrone), or the tracker's model learned other people "
+                            "(the run's warning says which)"),
+        MetricKey("OOD-AUC-PR", "ratio", optional=True, show={"run": 9},
+                  undefined="needs matched boxes of both known and unknown people with id scores: on a split whose "
+                            "people are all in the tracker's gallery (the embedded benchmark's tracking folds) "
+                            "there is no unknown person to detect; `mot-bench ood` scores OOD detection"),
+        MetricKey("UnknownAsKnown", "count", better="lower", show={"run": 10},
+                  undefined="not scored, as ReID-Acc (identities per sequence, or a model of other people)"),
     )
 
     def accumulator(self) -> OpenWorldAccumulator:
@@ -203,3 +210,15 @@ def combine_open_world(results: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     if not counts:
         return {}
     return FAMILY.summarize(FAMILY.combine(counts))
+
+
+def without_open_world(metrics: dict[str, Any] | None) -> dict[str, Any] | None:
+    """``metrics`` with the open-world scores set to None and their pooled counts removed (a tracker whose
+    gallery is not the dataset's people, or data without an identity gallery)."""
+    if metrics is None:
+        return None
+    out: dict[str, Any] = {**metrics, **{k: None for k in OPEN_WORLD_KEYS if k in metrics}}
+    counts = out.get("counts")
+    if isinstance(counts, dict) and "openworld" in counts:
+        out["counts"] = {k: v for k, v in counts.items() if k != "openworld"}
+    return out

@@ -162,12 +162,12 @@ def score_fold(scorer: str, params: list[str] | None, checkpoint: Path, data: OO
 
 
 def _check_models_fit(paths: dict[int, Path], dataset: "Dataset", setting: str) -> None:
-    """A model that learnt other people than ``dataset``'s (:mod:`mot_bench.reid.fingerprint`): a warning in the
+    """A model that learnt other people than ``dataset``'s (:mod:`mot_bench.data.fingerprint`): a warning in the
     two-dataset setting (ID = this dataset's people, none of them seen in training), an error in the one-dataset
     setting, whose ID / OOD split means "identities the model learnt / held out", which then means nothing."""
     from mot_bench.data.checks import warn
     from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
-    from mot_bench.reid.fingerprint import model_mismatch
+    from mot_bench.data.fingerprint import model_mismatch
 
     for k, path in paths.items():
         mismatch = model_mismatch(read_config(resolve_checkpoint_dir(path)), dataset)

@@ -42,7 +42,7 @@ def score_fold(dataset_spec: str, fold: int, checkpoint: Path, per_identity: int
                own_identities: bool = True) -> dict[str, Any]:
     """One fold's scores (one job of ``--workers``); ``_embeddings`` keeps the query embeddings for ``--plot``.
 
-    ``own_identities`` False (the model learnt other people: :mod:`mot_bench.reid.fingerprint`): no
+    ``own_identities`` False (the model learnt other people: :mod:`mot_bench.data.fingerprint`): no
     mean-direction accuracy, which would compare queries with other people's identity directions.
     """
     from mot_bench.executors import worker_dataset
@@ -69,7 +69,7 @@ def _check_models_fit(paths: dict[int, Path], dataset: "Dataset") -> dict[int, b
     """Per fold: whether its model learnt this dataset's people; a warning for each one that did not."""
     from mot_bench.data.checks import warn
     from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
-    from mot_bench.reid.fingerprint import model_mismatch
+    from mot_bench.data.fingerprint import model_mismatch
 
     own: dict[int, bool] = {}
     for k, path in paths.items():

@@ -125,9 +125,18 @@ def _href(target: Path, out_dir: Path) -> str:
     return Path(os.path.relpath(target.resolve(), out_dir.resolve())).as_posix()
 
 
-def _common(runs: Sequence[Run], key: str) -> str:
-    values = list(dict.fromkeys(str(r.settings.get(key)) for r in runs if r.settings.get(key) is not None))
-    return values[0] if len(values) == 1 else ("differs" if values else "-")
+def _common(runs: Sequence[Run], key: str, missing: str = "-") -> str:
+    """The runs' one value of ``key``; ``differs`` when they differ (a run without one, e.g. no protocol on data
+    without folds, differs from one with it); ``missing`` when none has one."""
+    values = list(dict.fromkeys(None if r.settings.get(key) is None else str(r.settings.get(key)) for r in runs))
+    if len(values) > 1:
+        return "differs"
+    return values[0] if values and values[0] is not None else missing
+
+
+def _fold_count_text(run: Run) -> str:
+    """A run's number of folds, or ``none`` for data without protocol folds (its one combined row is the run's)."""
+    return "none" if run.settings.get("folds") is None else str(run.fold_count)
 
 
 # --- sections -----------------------------------------------------------------------------------------
@@ -135,8 +144,10 @@ def _common(runs: Sequence[Run], key: str) -> str:
 def _header(runs: Sequence[Run], warnings: list[str], out_dir: Path) -> list[Block]:
     tracking = [r for r in runs if r.metrics is not None] or list(runs)
     folds = list(dict.fromkeys(_folds_text(r.settings.get("folds")) for r in tracking))
-    summary = (f"Dataset {_common(tracking, 'dataset')} · protocol {_common(tracking, 'protocol')} · "
-               f"split {_common(tracking, 'split')} · folds {folds[0] if len(folds) == 1 else 'differ'} · "
+    summary = (f"Dataset {_common(tracking, 'dataset')} · protocol "
+               f"{_common(tracking, 'protocol', missing='none (data without protocol folds)')} · "
+               f"split {_common(tracking, 'split')} · folds "
+               f"{(folds[0] if folds[0] != '-' else 'none') if len(folds) == 1 else 'differ'} · "
                f"metrics version {_common(tracking, 'metrics_version')}")
     when = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     blocks: list[Block] = [Text(summary),
@@ -151,12 +162,13 @@ def _header(runs: Sequence[Run], warnings: list[str], out_dir: Path) -> list[Blo
         files = [(r.path.resolve().name, r.path)] + [
             (name, r.path / name) for name in ("config.json", "metrics.json", "reid.json", "ood.json")
             if (r.path / name).is_file()]
-        links[(i, 9)] = [(text, _href(target, out_dir)) for text, target in files]
+        links[(i, 10)] = [(text, _href(target, out_dir)) for text, target in files]
         rows.append([r.label, str(s.get("tracker") or "-"), str(s.get("detector") or "-"),
-                     str(s.get("dataset") or "-"), str(s.get("split") or "-"), _folds_text(s.get("folds")),
+                     str(s.get("dataset") or "-"), str(s.get("protocol") or "none"), str(s.get("split") or "-"),
+                     _folds_text(s.get("folds")) if s.get("folds") is not None else "none",
                      str(s.get("seed", "-")), scored, str(r.config.get("code_version") or "-"),
                      ", ".join(text for text, _ in files)])
-    blocks += [Heading("Runs"), Table(["method", "tracker", "detector", "dataset", "split", "folds", "seed",
+    blocks += [Heading("Runs"), Table(["method", "tracker", "detector", "dataset", "protocol", "split", "folds", "seed",
                                        "sequences scored", "code version", "files"], rows, links=links)]
     blocks += _parameters(runs)
     libraries = []
@@ -196,7 +208,8 @@ def _summaries(runs: Sequence[Run]) -> list[plots.MethodSummary]:
 
 def _scored_line(run: Run) -> str:
     s = run.settings
-    where = f"fold(s) {_folds_text(s.get('folds'))} of the {s.get('split') or '-'} split of {s.get('dataset') or '-'}"
+    where = (f"fold(s) {_folds_text(s.get('folds'))} of the {s.get('split') or '-'} split of {s.get('dataset') or '-'}"
+             if s.get("folds") is not None else f"every sequence of {s.get('dataset') or '-'} (no protocol folds)")
     failed = f"; {len(run.failed)} failed (left out)" if run.failed else ""
     return f"{run.label}: {len(run.sequences)} sequence(s) scored, {where}{failed}."
 
@@ -220,13 +233,15 @@ def _tracking(runs: Sequence[Run], figures: dict[str, bytes]) -> list[Block]:
                             blocking=True))
     labels = [r.label for r in scored]
     several = max(r.fold_count for r in scored) > 1
+    foldless = all(r.settings.get("folds") is None for r in scored)
+    unit = "run" if foldless else "fold"
     for keys, caption in (
             (RATIO_KEYS, "Ratios in percent. " + ("Mean ± std over folds of each fold's combined metrics. "
-                                                  if several else "Combined over the fold's sequences. ")),
-            (COUNT_TABLE_KEYS, "Counts per fold: the fold's total" + (", or mean ± std over folds, rounded. "
-                                                                       if several else ". "))):
+                                                  if several else f"Combined over the {unit}'s sequences. ")),
+            (COUNT_TABLE_KEYS, (f"Counts: the {unit}'s total" if not several else "Counts per fold: the fold's total")
+             + (", or mean ± std over folds, rounded. " if several else ". "))):
         means = [[r.metrics["combined"].get(k) for k in keys] for r in scored]
-        rows = [[r.label, str(r.fold_count)] + [fmt_value(k, r.metrics["combined"].get(k),
+        rows = [[r.label, _fold_count_text(r)] + [fmt_value(k, r.metrics["combined"].get(k),
                                                           (r.metrics.get("combined_std") or {}).get(k), r.fold_count)
                                                 for k in keys] for r in scored]
         bold = _best_cells(means, keys, 2) if ranked else set()

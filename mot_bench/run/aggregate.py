@@ -52,7 +52,30 @@ def aggregate(results: list[CellResult]) -> dict[str, Any]:
         out["combined_std"] = std
         out["fold_count"] = len(fold_rows)
     out["partial"] = bool(out["failed"])
+    out["speed"] = speed(results)
     return out
+
+
+def _speed_row(cells: list[CellResult]) -> dict[str, Any]:
+    frames = sum(r.frames for r in cells)
+    tracker, detector = sum(r.tracker_seconds for r in cells), sum(r.detector_seconds for r in cells)
+    return {"frames": frames, "tracker_seconds": tracker, "detector_seconds": detector,
+            "tracker_fps": frames / tracker if tracker > 0 else None,
+            "detector_fps": frames / detector if detector > 0 else None,
+            "boxes_per_frame": sum(r.boxes for r in cells) / frames if frames else None}
+
+
+def speed(results: list[CellResult]) -> dict[str, Any]:
+    """Frames per second of the tracker's own ``update`` and of the detector's own ``detect`` (each timed apart
+    from decoding, scoring and each other), and detector boxes per frame: per sequence, per fold and over the run.
+    Machine-dependent, so never part of the metrics (nor of ``leaderboard --check``)."""
+    ok = [r for r in results if r.status == "ok"]
+    by_fold: dict[str, list[CellResult]] = {}
+    for r in ok:
+        by_fold.setdefault("all" if r.cell.fold is None else str(r.cell.fold), []).append(r)
+    return {"sequences": {r.cell.key: _speed_row([r]) for r in ok},
+            "folds": {fold: _speed_row(cells) for fold, cells in by_fold.items()},
+            "combined": _speed_row(ok)}
 
 
 def combined_row(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -15,23 +15,28 @@ Output folder layout (every file written atomically, so an interrupted run never
                                     report identities also ReID-Acc, OOD-AUC-PR, UnknownAsKnown (open world)
 
 A cell whose JSON exists with status "ok" under the same configuration is reused on a re-run (resume, said on
-stderr: "reused N finished cells"). A folder holding a run of another configuration is refused (one line naming
-what differs) unless ``overwrite`` is asked for; then its old cells and result files are removed first, whatever
-its configuration (the configuration names its inputs, not their content: a run on edited det files must not
-reuse cells played on the old ones).
+stderr: "reused N finished cells") only while its key is unchanged (:mod:`mot_bench.run.provenance`: the tracker's
+and detector's code, the model files they loaded, the sequence's input files, mot-bench's code and the metrics
+version); a cell whose key moved is played again and one line says which part moved ("tracker code changed
+(mytr.py): 6 finished cell(s) ... played again"). A folder holding a run of another configuration is refused (one
+line naming what differs) unless ``overwrite`` is asked for; then its old cells and result files are removed
+first, whatever its configuration.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import subprocess
 import sys
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mot_bench import __version__
-from mot_bench.data.sequence import Tracks
 from mot_bench.errors import ConfigError
 from mot_bench.executors import run_cells
 from mot_bench.io import write_json_atomic
@@ -52,6 +57,8 @@ class RunOutcome:
     results: list[CellResult]
     metrics: dict[str, Any]
     reused: int = 0
+    provenance: dict[str, Any] = field(default_factory=dict)  # the run's code and model digests (config.json)
+    warnings: list[str] = field(default_factory=list)  # said on stderr while planning or running, one line each
 
     def ok_cells(self) -> list[CellResult]:
         return [r for r in self.results if r.status == "ok"]
@@ -66,15 +73,48 @@ class RunOutcome:
         """
         return combined_row(self.metrics)
 
+    @property
+    def scored(self) -> bool:
+        """Whether any played sequence had ground truth to score (a ``video:`` run has none)."""
+        return bool(self.metrics.get("folds"))
+
+    def written_files(self) -> list[Path]:
+        """The result files (and overlay videos of sequences without ground truth) of the finished cells."""
+        out = []
+        for res in self.ok_cells():
+            out.append(result_path(self.output, res.cell))
+            if overlay_path(self.output, res.cell).is_file():
+                out.append(overlay_path(self.output, res.cell))
+        return out
+
+    def unscored_summary(self) -> dict[str, Any]:
+        """What a run without ground truth produced: tracks (distinct ids per sequence), boxes, frames, files."""
+        tracks = [r.tracks for r in self.ok_cells() if r.tracks is not None]
+        return {"tracks": sum(len(np.unique(t.ids)) for t in tracks), "boxes": sum(len(t) for t in tracks),
+                "frames": sum(int(r.frames) for r in self.ok_cells()), "files": [str(p) for p in self.written_files()]}
+
+    def unscored_line(self) -> str:
+        """``nothing scored (no ground truth): N tracks (B boxes) in M frames, written to ...``."""
+        s = self.unscored_summary()
+        return (f"nothing scored (no ground truth): {s['tracks']} tracks ({s['boxes']} boxes) in {s['frames']} "
+                f"frames, written to {', '.join(s['files']) or 'nothing'}")
+
     def report_json(self) -> dict[str, Any]:
-        """``mot-bench run --json``: the combined metrics plus ``failed`` (cell and reason each) and ``partial``.
+        """``mot-bench run --json``: the combined metrics plus ``failed`` (cell and reason each), ``partial``,
+        ``scored`` (false without ground truth: then ``tracks``, ``boxes``, ``frames`` and ``files`` instead of
+        metrics), ``warnings`` (one line each: e.g. a model applied to data unlike its training data) and
+        ``speed`` (the tracker's and the detector's own frames per second, boxes per frame).
 
         ``partial`` is true when any cell failed: the means are then over the cells that finished only.
         """
         from mot_bench.partial import failure
 
         failed = [failure("cell", r.cell.key, r.error or "") for r in self.failed_cells()]
-        return {**self.combined_json(), "failed": failed, "partial": bool(failed)}
+        out = {**self.combined_json(), "failed": failed, "partial": bool(failed), "scored": self.scored,
+               "warnings": list(self.warnings), "speed": (self.metrics.get("speed") or {}).get("combined")}
+        if not self.scored:
+            out.update(self.unscored_summary())
+        return out
 
 
 def code_version() -> str:
@@ -103,6 +143,11 @@ def library_versions() -> dict[str, str]:
 
 def result_path(output: Path, cell: Cell) -> Path:
     return output / (f"fold{cell.fold}" if cell.fold is not None else "") / f"{cell.sequence}.txt"
+
+
+def overlay_path(output: Path, cell: Cell) -> Path:
+    """The overlay video of a cell played on a sequence without ground truth (what there is to look at)."""
+    return result_path(output, cell).with_suffix(".overlay.mp4")
 
 
 def cell_path(output: Path, cell: Cell) -> Path:
@@ -188,9 +233,11 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
 
     request, dataset, output = plan.request, plan.dataset, plan.output
     config = plan.config()
+    keys = {cell.key: plan.keys.key(cell) for cell in plan.cells}
+    provenance = plan.keys.run_record()
     reusable = prepare_output(output, config, overwrite=request.overwrite)
     write_json_atomic(output / "config.json", {
-        "run": config, "code_version": code_version(), "libraries": library_versions(),
+        "run": config, "code_version": code_version(), "libraries": library_versions(), "provenance": provenance,
         "command": sys.argv if sys.argv and "mot-bench" in Path(sys.argv[0]).name else None,
     })
 
@@ -198,8 +245,11 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
     pending: list[Cell] = []
     first_play: dict[str, Cell] = {}  # fold-independent trackers: each video is played once
     copies: list[tuple[Cell, Cell]] = []
+    replayed: Counter[str] = Counter()  # why a finished cell was played again -> how many
     for cell in plan.cells:
-        done = _load_done_cell(output, cell, read_mot_results) if reusable else None
+        done, stale = _load_done_cell(output, cell, keys[cell.key], read_mot_results) if reusable else (None, None)
+        if stale is not None:
+            replayed[stale] += 1
         if done is not None:
             results[cell.key] = done
         elif not plan.spec.fold_aware and cell.sequence in first_play:
@@ -208,16 +258,20 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
             pending.append(cell)
             first_play.setdefault(cell.sequence, cell)
     reused = len(results)
-    if reused and progress:
-        note(f"reused {reused} finished cell(s) in {output}; {len(pending)} to play")
+    if progress:
+        for reason, count in replayed.items():
+            note(f"{reason}: {count} finished cell(s) in {output} played again")
+        if reused:
+            note(f"reused {reused} finished cell(s) in {output} (same code, models, data and configuration); "
+                 f"{len(pending)} to play")
 
     def finish(res: CellResult) -> None:
         if res.status == "ok" and res.tracks is not None:
             write_mot_results(result_path(output, res.cell), res.tracks)
             seq = dataset[res.cell.sequence]
             if seq.gt is None and seq.has_frames:  # nothing to score: show the tracks instead
-                write_overlay_video(seq, res.tracks, result_path(output, res.cell).with_suffix(".overlay.mp4"))
-        write_json_atomic(cell_path(output, res.cell), res.summary())
+                write_overlay_video(seq, res.tracks, overlay_path(output, res.cell))
+        write_json_atomic(cell_path(output, res.cell), {**res.summary(), "provenance": keys[res.cell.key]})
         results[res.cell.key] = res
 
     bar = Progress(sum(dataset[c.sequence].info.length for c in pending), len(pending), plan.spec.tracker_plugin.name,
@@ -233,26 +287,33 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
     for cell, source in copies:
         if source.key in results:
             played = results[source.key]
-            finish(CellResult(cell, played.status, played.error, played.metrics, played.tracks, played.frames, 0.0))
+            finish(dataclasses.replace(played, cell=cell))  # the same play, its speed included
 
     ordered = [results[c.key] for c in plan.cells]
     metrics = aggregate(ordered)
     metrics["metrics_version"] = METRICS_VERSION
+    metrics["provenance"] = {**provenance, "inputs": {c.key: keys[c.key]["inputs"] for c in plan.cells}}
     write_json_atomic(output / "metrics.json", finite(metrics))
-    return RunOutcome(output, config, ordered, metrics, reused)
+    return RunOutcome(output, config, ordered, metrics, reused, provenance, list(plan.warnings))
 
 
-def _load_done_cell(output: Path, cell: Cell, read_results: Any) -> CellResult | None:
+def _load_done_cell(output: Path, cell: Cell, key: dict[str, Any],
+                    read_results: Any) -> tuple[CellResult | None, str | None]:
+    """The finished cell of ``output`` when its recorded key equals ``key``; else (None, why it is played again),
+    or (None, None) when there is no finished cell to reuse."""
+    from mot_bench.provenance import compare
+
     path = cell_path(output, cell)
     result_file = result_path(output, cell)
     if not path.is_file() or not result_file.is_file():
-        return None
+        return None, None
     try:
         summary = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
-        return None
+        return None, None
     if summary.get("status") != "ok":
-        return None
-    tracks: Tracks = read_results(result_file)
-    return CellResult(cell, "ok", metrics=summary.get("metrics"), tracks=tracks, frames=summary.get("frames", 0),
-                      seconds=summary.get("seconds", 0.0))
+        return None, None
+    stale = compare(summary.get("provenance"), key)
+    if stale is not None:
+        return None, stale
+    return CellResult.from_summary(cell, summary, read_results(result_file)), None

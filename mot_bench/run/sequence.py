@@ -19,6 +19,7 @@ from mot_bench.envs.actions import update_to_action
 from mot_bench.errors import ActionError, ConfigError, MotBenchError, PluginError
 from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
 from mot_bench.protocol import Cell
+from mot_bench.run.models import open_world_applies
 from mot_bench.tracker import TrackerAdapter, TrackUpdate, detector_mismatch, missing_detector_methods
 
 
@@ -58,6 +59,7 @@ class TrackerAgent:
     def __init__(self, tracker: Any, frame_budget: float | None = None) -> None:
         self.tracker = tracker if isinstance(tracker, TrackerAdapter) else TrackerAdapter(tracker)
         self.frame_budget = frame_budget
+        self.seconds = 0.0  # the tracker's own time (update and finish; reset excluded), for its frames per second
 
     def begin(self, info: dict[str, Any]) -> None:
         from mot_bench.data.sequence import SequenceInfo
@@ -73,11 +75,15 @@ class TrackerAgent:
         return update_to_action(update)
 
     def _update(self, obs: dict[str, Any], info: dict[str, Any]) -> TrackUpdate:
-        update = self.tracker.update(obs["detections"], obs.get("frame"))
-        if info.get("last_frame"):
-            final = self.tracker.finish()
-            if final is not None:
-                update = update.merged(final)
+        started = time.perf_counter()
+        try:
+            update = self.tracker.update(obs["detections"], obs.get("frame"))
+            if info.get("last_frame"):
+                final = self.tracker.finish()
+                if final is not None:
+                    update = update.merged(final)
+        finally:
+            self.seconds += time.perf_counter() - started
         return update
 
 
@@ -142,7 +148,10 @@ class CellResult:
     metrics: dict[str, Any] | None = None
     tracks: Tracks | None = None
     frames: int = 0
-    seconds: float = 0.0
+    seconds: float = 0.0  # the whole cell: building, decoding, detecting, tracking, scoring
+    tracker_seconds: float = 0.0  # the tracker's own update / finish time
+    detector_seconds: float = 0.0  # the detector's own detect time
+    boxes: int = 0  # detections the tracker was given, all frames
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -153,7 +162,18 @@ class CellResult:
             "metrics": self.metrics,
             "frames": self.frames,
             "seconds": round(self.seconds, 3),
+            "speed": {"tracker_seconds": round(self.tracker_seconds, 4),
+                      "detector_seconds": round(self.detector_seconds, 4), "boxes": self.boxes},
         }
+
+    @classmethod
+    def from_summary(cls, cell: Cell, summary: dict[str, Any], tracks: Tracks | None) -> "CellResult":
+        """A finished cell read back from its JSON (:meth:`summary`) and result file."""
+        speed = summary.get("speed") or {}
+        return cls(cell, str(summary.get("status")), summary.get("error"), summary.get("metrics"), tracks,
+                   int(summary.get("frames", 0)), float(summary.get("seconds", 0.0)),
+                   float(speed.get("tracker_seconds", 0.0)), float(speed.get("detector_seconds", 0.0)),
+                   int(speed.get("boxes", 0)))
 
 
 def check_detector_fits(tracker: ResolvedPlugin, detector: ResolvedPlugin) -> None:
@@ -187,20 +207,6 @@ def is_fold_aware(name: str, kind: str = "trackers") -> bool:
     return resolve_plugin(kind, name).fold_aware
 
 
-# tracking benchmarks whose ids are track numbers per sequence, not people: no identity gallery to re-identify
-NO_IDENTITY_GALLERY_KINDS = frozenset({"mot", "visdrone"})
-
-
-def has_identity_gallery(dataset: Dataset) -> bool:
-    """Whether a tracker's gallery identities can be checked against the dataset's people.
-
-    A MOT or VisDrone folder numbers its tracks per sequence: it has no identity gallery, and open-world metrics
-    on it would compare unrelated numbers (a synthetic-trained vMF printed ReID-Acc 0.0 on MOT15). A dataset
-    marked ``identities_global`` in its metadata has one whatever its kind.
-    """
-    return bool(dataset.meta.get("identities_global")) or dataset.kind not in NO_IDENTITY_GALLERY_KINDS
-
-
 def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) -> CellResult:
     """Play one sequence with a fresh tracker; never raises for tracker faults (they fail the cell).
 
@@ -208,7 +214,8 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     detects with) before its ``reset``.
     A tracker that declares a gallery (``known_identities()``) is also scored open-world (ReID-Acc,
     OOD-AUC-PR, UnknownAsKnown: :mod:`mot_bench.metrics.openworld`) on a dataset with an identity gallery
-    (:func:`has_identity_gallery`); elsewhere those keys are None (not scored).
+    whose people its model learned (:func:`mot_bench.run.models.open_world_applies`); elsewhere those keys are
+    None (not scored).
     """
     from mot_bench.envs.tracking import TrackingEnv, gallery_array
 
@@ -216,10 +223,11 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     tracker = TrackerAdapter(spec.tracker_plugin.build(**spec.tracker_overrides(cell)))
     detector = spec.detector_plugin.build(**spec.detector_overrides(cell))
     tracker.attach_detector(detector)  # a joint detector-tracker (needs_detector) gets the cell's own detector
-    pixels = tracker.needs_frames or bool(getattr(detector, "needs_frames", False))
-    if pixels and not dataset[cell.sequence].has_frames:
-        # e.g. V-IOU on a MOTChallenge folder where only some sequences ship images: skip this one, go on
-        return CellResult(cell, "failed", f"{spec.tracker} or {spec.detector} needs frames and this sequence has no "
+    needing = [f"{what} {name!r}" for what, name, needs in (
+        ("tracker", spec.tracker, tracker.needs_frames), ("detector", spec.detector, getattr(detector, "needs_frames", False)))
+        if needs]
+    if needing and not dataset[cell.sequence].has_frames:  # a run refuses this at plan time (check_frames_available)
+        return CellResult(cell, "failed", f"{' and '.join(needing)} need(s) frames and this sequence has no "
                           "images or video", seconds=time.perf_counter() - started)
     try:
         known = gallery_array(tracker.known_identities())
@@ -235,7 +243,7 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
         known_identities=known,
     )
     agent = TrackerAgent(tracker, spec.frame_budget)
-    frames = 0
+    frames = boxes = 0
 
     def failed(reason: str) -> CellResult:
         return CellResult(cell, "failed", reason, frames=frames, seconds=time.perf_counter() - started)
@@ -243,6 +251,7 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
     obs, info = env.reset(seed=spec.seed)
     terminated = False
     while True:
+        boxes += len(obs["detections"])
         try:
             if frames == 0:
                 agent.begin(info)
@@ -265,12 +274,12 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
         if terminated:
             break
     metrics = info.get("metrics")
-    if known is not None:  # open-world scores only where the gallery can be the dataset's people
-        from mot_bench.reid.fingerprint import tracker_gallery_fits, without_open_world
+    if known is not None and not open_world_applies(tracker.tracker, dataset):  # (said at plan time)
+        from mot_bench.metrics.openworld import without_open_world
 
-        if not has_identity_gallery(dataset) or not tracker_gallery_fits(tracker.tracker, dataset):
-            metrics = without_open_world(metrics)
+        metrics = without_open_world(metrics)
     return CellResult(
         cell, "ok", metrics=metrics, tracks=env.result(), frames=frames,
-        seconds=time.perf_counter() - started,
+        seconds=time.perf_counter() - started, tracker_seconds=agent.seconds,
+        detector_seconds=env.detector_seconds, boxes=boxes,
     )

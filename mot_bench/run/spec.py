@@ -11,11 +11,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mot_bench.data.checks import warn
 from mot_bench.data.sequence import Dataset
 from mot_bench.errors import ConfigError
 from mot_bench.plugins import resolve_plugin
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, Selection, cells, has_protocol, select
 from mot_bench.run.progress import note
+from mot_bench.run.models import model_warnings
+from mot_bench.run.provenance import RunKeys
 from mot_bench.run.sequence import RunSpec, check_detector_fits
 
 # dataset kinds whose format has no detection files: the oracle (ground truth through the seeded detector
@@ -32,7 +35,7 @@ class RunRequest:
     detector: str | None = None
     detector_params: list[str] = field(default_factory=list)
     dataset: str = "synthetic"
-    split: str = "test"
+    split: str | None = None  # None: the protocol's default (test), or every sequence of data without folds
     fold: str | int | None = None
     seed: int = 0
     frame_budget: float | None = None
@@ -55,6 +58,8 @@ class RunPlan:
     selection: Selection
     cells: list[Cell]
     output: Path
+    keys: RunKeys
+    warnings: list[str] = field(default_factory=list)  # said on stderr at plan time (the models against the data)
 
     @property
     def folds(self) -> list[int | None]:
@@ -99,6 +104,23 @@ def default_detector(dataset: Dataset) -> str:
                       "Add the files, or ask for --detector oracle (boxes made from the ground truth) explicitly")
 
 
+def check_frames_available(dataset: Dataset, spec: RunSpec, todo: list[Cell]) -> None:
+    """Refuse, before anything is played or written, a tracker or detector that reads pixels on sequences without
+    images or video (naming which of the two needs them and the sequences that lack them)."""
+    lacking = sorted({c.sequence for c in todo if not dataset[c.sequence].has_frames})
+    if not lacking:
+        return
+    needing = [f"{what} {plugin.name!r}" for what, plugin in (("tracker", spec.tracker_plugin),
+                                                               ("detector", spec.detector_plugin))
+               if getattr(plugin.cls, "needs_frames", False)]
+    if not needing:
+        return
+    shown = ", ".join(lacking[:5]) + (f" and {len(lacking) - 5} more" if len(lacking) > 5 else "")
+    raise ConfigError(f"{' and '.join(needing)} need{'s' if len(needing) == 1 else ''} frames, and {len(lacking)} of "
+                      f"{len({c.sequence for c in todo})} sequence(s) have no images or video: {shown}; add the frames "
+                      "(img1/ or a video beside gt/), or choose a tracker and detector that read no pixels")
+
+
 def default_output(tracker: str) -> Path:
     return Path("runs") / tracker.replace(":", "_").replace("/", "_")
 
@@ -129,15 +151,36 @@ def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
         note_synthetic_build(request.dataset)
     dataset = load_dataset(request.dataset, skip_bad=request.skip_bad)
     selection = select(dataset, request.split, request.fold)  # the one split/fold rule (mot_bench.protocol)
-    if selection.note:
-        note(selection.note)
     detector = given or resolve_plugin("detectors", default_detector(dataset), request.detector_params)
     spec = RunSpec(tracker, detector=detector, seed=request.seed, frame_budget=request.frame_budget)
     todo = cells(dataset, selection.split, selection.folds, request.protocol)
-    # a per-fold detector model (a learned detector's checkpoint) must exist for every fold before anything is
-    # written: a missing one is a one-line error, not an output folder with a config and no results
-    for fold in {cell.fold for cell in todo}:
-        if spec.detector_overrides(Cell(fold, "")):
-            spec.detector_plugin.build(**spec.detector_overrides(Cell(fold, "")))
+    # a per-fold model (a learned detector's or tracker's checkpoint) must exist for every fold before anything is
+    # written: a missing one is a one-line error, not an output folder with a config and no results. The files
+    # each loaded are part of the cells' keys (:mod:`mot_bench.run.provenance`)
+    instances = build_instances(spec, sorted({cell.fold for cell in todo}, key=str))
+    check_frames_available(dataset, spec, todo)
+    keys = RunKeys(dataset, spec)
+    keys.record_models(instances)
+    if selection.note and progress:  # said once the run is known to go ahead
+        note(selection.note)
+    names = {"trackers": spec.tracker_plugin.name, "detectors": spec.detector_plugin.name}
+    warnings = model_warnings([(kind, names[kind], instance) for (kind, _), instance in instances.items()], dataset)
+    for line in warnings:
+        warn(line)
     output = Path(request.output) if request.output else default_output(request.tracker)
-    return RunPlan(request, dataset, spec, selection, todo, output)
+    return RunPlan(request, dataset, spec, selection, todo, output, keys, warnings)
+
+
+def build_instances(spec: RunSpec, folds: list[int | None]) -> dict[tuple[str, int | None], Any]:
+    """The tracker and the detector of each fold, ``{(kind, fold): instance}``: one per fold for a plug-in that
+    takes the cell's fold (its per-fold model), one (fold None) otherwise. Built at plan time, so a missing
+    checkpoint or a bad parameter is one line before anything is written; discarded after (cells build their own)."""
+    out: dict[tuple[str, int | None], Any] = {}
+    for fold in folds:
+        cell = Cell(fold, "")
+        for kind, plugin, overrides in (("trackers", spec.tracker_plugin, spec.tracker_overrides(cell)),
+                                        ("detectors", spec.detector_plugin, spec.detector_overrides(cell))):
+            slot = (kind, fold if overrides else None)
+            if slot not in out:
+                out[slot] = plugin.build(**overrides)
+    return out

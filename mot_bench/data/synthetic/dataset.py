@@ -105,6 +105,7 @@ def load_synthetic(variant: str = "default", cache_dir: str | Path | None = None
         seq.info = SequenceInfo(name, float(entry["fps"]), int(entry["width"]), int(entry["height"]),
                                 int(entry["frames"]), "synthetic")
         seq.frames = SyntheticFrames(scene, entry["frames"], entry["width"], entry["height"], entry["fps"])
+        seq.sources["scene"] = str(scene)
         day = entry["day"]
         seq.meta.update({"scene": str(scene), "camera": entry["camera"], "location": entry["location"],
                          "people_target": entry["people_target"], "warnings": []})
@@ -118,6 +119,8 @@ def load_synthetic(variant: str = "default", cache_dir: str | Path | None = None
         seq.identities = metas
     ds.meta.update({
         "variant": variant, "seed": seed, "generator_version": C.GENERATOR_VERSION, "days": manifest["days"],
+        # what every generated frame and box derives from (with the generator's code): part of a cell's key
+        "generator": {"variant": variant, "seed": seed, "generator_version": C.GENERATOR_VERSION},
         "ood_patch_root": str(root / manifest["ood"]["root"]), "ood": manifest["ood"], "cache_root": str(root),
         "all_days_by_identity": {int(k): v["days"] for k, v in identities.items()},
     })

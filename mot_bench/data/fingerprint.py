@@ -11,6 +11,9 @@ config (``config["fingerprint"]``) and evaluation compares it with the data at h
 - every dataset: ``spec``, and ``identities`` / ``sequences``: short hashes of the sorted identity ids (when
   ids are global to the dataset) and of the sorted sequence names.
 
+Detectors record the same fingerprint; for them only the *kind* of data matters (:func:`domain_mismatch`):
+a model that learned from rendered frames is told when it meets real footage.
+
 Checkpoints trained before fingerprints existed (the committed ones) have none: their fingerprint is derived
 from the training config they do record (``dataset`` spec and ``dataset_meta``), never by retraining.
 Two fingerprints differ when their kinds differ, or their identity hashes (when both have one), or their
@@ -91,7 +94,12 @@ def model_mismatch(config: dict[str, Any], dataset: Dataset) -> str | None:
 
     A checkpoint with nothing recorded about its data (no ``dataset``, no fingerprint) is not judged (None).
     """
-    trained = recorded_fingerprint(config)
+    return identity_mismatch(recorded_fingerprint(config), dataset)
+
+
+def identity_mismatch(trained: dict[str, Any] | None, dataset: Dataset) -> str | None:
+    """:func:`model_mismatch` for a fingerprint (a plug-in's ``training_fingerprint()``); None: same people or
+    nothing known."""
     if trained is None:
         return None
     found = differences(trained, dataset_fingerprint(dataset))
@@ -101,39 +109,13 @@ def model_mismatch(config: dict[str, Any], dataset: Dataset) -> str | None:
             f"whose people differ ({'; '.join(found)})")
 
 
-_WARNED: set[tuple[str, str]] = set()
+def domain_mismatch(trained: dict[str, Any] | None, dataset: Dataset) -> str | None:
+    """How the *kind* of data a model learned from differs from ``dataset``'s (None: same kind, or unknown).
 
-
-def tracker_gallery_fits(tracker: Any, dataset: Dataset) -> bool:
-    """Whether a tracker's gallery (its encoder's identities) are ``dataset``'s people; warns once when not.
-
-    A tracker without an encoder config (``tracker.encoder.config``) is not judged. When this is False its
-    open-world scores (ReID-Acc, OOD-AUC-PR, UnknownAsKnown) compare its identities with other people and are
-    not reported (:func:`without_open_world`); the tracking metrics stand.
-    """
-    config = getattr(getattr(tracker, "encoder", None), "config", None)
-    if not isinstance(config, dict):
-        return True
-    mismatch = model_mismatch(config, dataset)
-    if mismatch is None:
-        return True
-    path = str(getattr(tracker.encoder, "path", None) or config.get("dataset"))
-    if (path, dataset.spec) not in _WARNED:
-        _WARNED.add((path, dataset.spec))
-        from mot_bench.data.checks import warn
-
-        warn(f"tracker encoder {path}: {mismatch}; its identities are not this dataset's people, so ReID-Acc, "
-             "OOD-AUC-PR and UnknownAsKnown are not reported (\"-\"); the tracking metrics stand")
-    return False
-
-
-def without_open_world(metrics: dict[str, Any] | None) -> dict[str, Any] | None:
-    """``metrics`` with the open-world scores set to None and their pooled counts removed."""
-    if metrics is None:
+    What a detector or an appearance model learned is what images look like, not who is in them: rendered
+    frames of the embedded benchmark and real footage differ in everything a network sees, so applying one to
+    the other is said, once, with the run's numbers (they stand, but read them as such)."""
+    if not trained or trained.get("kind") in (None, dataset.kind):
         return None
-    from mot_bench.metrics.openworld import OPEN_WORLD_KEYS
-
-    out = {**metrics, **{k: None for k in OPEN_WORLD_KEYS if k in metrics}}
-    if isinstance(out.get("counts"), dict) and "openworld" in out["counts"]:
-        out["counts"] = {k: v for k, v in out["counts"].items() if k != "openworld"}
-    return out
+    return (f"it learned from {trained.get('spec', trained.get('kind'))} ({trained.get('kind')} data) only and is "
+            f"applied to {dataset.spec} ({dataset.kind} data)")

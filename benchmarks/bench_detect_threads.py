@@ -1,0 +1,112 @@
+"""The learned detector's default thread count (``threads=1``, :mod:`mot_bench.threads`) against every fixed count,
+idle and beside a CPU-bound process, through ``mot-bench detect``'s own engine.
+
+Why the default is a fixed count and not the free cores: the network's float results differ in the last bits
+between thread counts (1e-6 on its heatmap), so a count that followed the machine's load would move boxes; the
+benchmark measures what that choice costs. Two conditions, each timed in this run: ``idle`` (nothing started by the
+benchmark; the recorded load average shows what else ran) and ``loaded`` (one CPU-bound Python process beside the
+detector, started before the detectors are built and killed after). Per condition the detector runs with 1 thread,
+with every core, and with the default; ``default_over_best`` is the default's time over the best fixed count's (the
+issue's targets: loaded <= 1.5, idle <= 1.2). Each timing is the best of a few passes of
+:func:`mot_bench.detection.benchmark.run_detector` (the detector's own time, frames decoded outside it) over the
+first frames of PETS09-S2L1's real video at 640x360 when ``../shared`` has it, else rendered frames of the embedded
+benchmark, alternating the counts so that outside load hits all alike.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+FRAMES, PASSES = 30, 3
+
+
+def _frames() -> list[np.ndarray]:
+    import cv2
+
+    from mot_bench.testing import shared_data_root
+
+    root = shared_data_root()
+    video = None if root is None else root / "mot15" / "PETS09-S2L1" / "vtest.avi"
+    if video is not None and video.is_file():
+        from mot_bench.data.video import VideoFrames
+
+        source = VideoFrames(video)
+        return [cv2.resize(source[k], (640, 360), interpolation=cv2.INTER_AREA) for k in range(1, FRAMES + 1)]
+    from mot_bench.data.specs import load_dataset
+
+    seq = next(iter(load_dataset("synthetic:tiny")))
+    return [seq.frame(k) for k in range(1, FRAMES + 1)]
+
+
+class _Frames:
+    """A sequence whose frames are held in memory (the detector's time only is measured)."""
+
+    def __init__(self, frames: list[np.ndarray]) -> None:
+        from mot_bench.data.sequence import ArrayFrames, Dataset, Sequence, SequenceInfo
+
+        h, w = frames[0].shape[:2]
+        seq = Sequence(SequenceInfo("clip", 30.0, w, h, len(frames), "video"), ArrayFrames(np.stack(frames)))
+        self.dataset = Dataset("video:clip", "video", {"clip": seq})
+
+
+def _detector(threads: int):
+    from mot_bench.plugins import build
+    from mot_bench.reid.checkpoint import CheckpointError
+
+    try:
+        return build("detectors", "centernet", [f"threads={threads}"])[0]
+    except CheckpointError:
+        pytest.skip("no committed centernet checkpoint")
+
+
+def measure(condition: str) -> dict[str, float]:
+    """Seconds per frame for each thread count (and the default) under ``condition``."""
+    from mot_bench.detection.benchmark import run_detector
+    from mot_bench.threads import affinity_cores
+
+    cores = affinity_cores()
+    counts = sorted({1, cores})
+    clip = _Frames(_frames())
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if condition == "loaded" else None
+    try:
+        detectors = {str(n): _detector(n) for n in counts}
+        detectors["default"] = _default_detector()  # the plug-in's own default, whatever it is
+        times: dict[str, list[float]] = {k: [] for k in detectors}
+        for _ in range(PASSES):
+            for key, det in detectors.items():
+                result = run_detector(clip.dataset, det, "centernet", None, "all")
+                times[key].append(result.seconds / result.frames)
+    finally:
+        if hog is not None:
+            hog.kill()
+            hog.wait()
+    out = {f"s_per_frame_threads_{k}": min(v) for k, v in times.items()}
+    best = min(min(times[str(n)]) for n in counts)
+    out.update(default_over_best=min(times["default"]) / best, cores=cores, load_average_1min=os.getloadavg()[0])
+    return out
+
+
+def _default_detector():
+    from mot_bench.plugins import build
+
+    return build("detectors", "centernet", [])[0]
+
+
+@pytest.mark.parametrize("condition", ["idle", "loaded"])
+def test_detector_default_threads(benchmark, condition: str) -> None:
+    result = measure(condition)
+    benchmark.extra_info.update(condition=condition, **result)
+    det = _default_detector()
+    clip = _Frames(_frames()[:5])
+    from mot_bench.detection.benchmark import run_detector
+
+    benchmark.pedantic(run_detector, args=(clip.dataset, det, "centernet", None, "all"), rounds=1, iterations=1)
+
+
+if __name__ == "__main__":
+    for cond in ("idle", "loaded"):
+        print(cond, measure(cond))

@@ -1,0 +1,121 @@
+"""The one thread policy (mot_bench.threads): counts from the free cores, and numbers that never follow the count."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mot_bench import threads as policy_module
+from mot_bench.errors import ConfigError
+from mot_bench.threads import FreeCores, ThreadPolicy, affinity_cores, threads_for
+
+MODELS = Path(__file__).resolve().parents[1] / "mot_bench" / "models"
+
+
+@pytest.fixture
+def two_torch_threads():
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("free, expected", [(0.0, 1), (0.7, 1), (1.0, 1), (1.8, 2), (8.0, 2), (None, 2)])
+def test_the_adaptive_count_follows_the_free_cores(monkeypatch, two_torch_threads, free, expected):
+    """threads=0: as many threads as free cores (at least 1, at most the process's torch count; nothing measured: that
+    count), measured once and not again before REMEASURE_S."""
+    measured = []
+    monkeypatch.setattr(FreeCores, "measure_now", lambda self, seconds: (measured.append(seconds), free)[1])
+    policy = ThreadPolicy(0)
+    assert [policy.count() for _ in range(4)] == [expected] * 4
+    assert len(measured) == (1 if FreeCores().available else 0)
+    assert ThreadPolicy(3).count() == 3 and ThreadPolicy(1).count(cap=8) == 1
+
+
+def test_a_negative_count_is_refused():
+    with pytest.raises(ConfigError, match="threads must be >= 0"):
+        ThreadPolicy(-1)
+
+
+def test_map_keeps_the_order_and_restores_torchs_count(two_torch_threads):
+    import torch
+
+    seen = []
+
+    def work(k: int) -> int:
+        seen.append(torch.get_num_threads())
+        return k * k
+
+    for n in (1, 2):
+        assert ThreadPolicy(n).map(work, list(range(7))) == [k * k for k in range(7)]
+    assert set(seen) == {1} and torch.get_num_threads() == 2  # one intra-op thread per piece, the count restored
+    assert ThreadPolicy(2).map(work, []) == []
+
+
+def test_torch_block_sets_and_restores_the_count(two_torch_threads):
+    import torch
+
+    with ThreadPolicy(1).torch() as n:
+        assert n == 1 and torch.get_num_threads() == 1
+    assert torch.get_num_threads() == 2
+
+
+@pytest.mark.parametrize("name", ["tracking/vmf/fold0", "tracking/simclr/fold0"])
+def test_embeddings_are_the_same_bits_whatever_the_thread_count(name, two_torch_threads):
+    """torch's kernels split a batch by thread count (a batch of 7 on 1 and 2 intra-op threads differed by 9e-8):
+    the encoder embeds fixed chunks, one per thread, so 1, 2 or adaptive threads give identical embeddings."""
+    from mot_bench.reid.embed import load_encoder
+
+    enc = load_encoder(MODELS / name)
+    rng = np.random.default_rng(1)
+    for n in (1, 7, 8, 9, 20, 33):
+        patches = rng.integers(0, 255, (n, 64, 48, 3), dtype=np.uint8)
+        out = []
+        for policy in (ThreadPolicy(1), ThreadPolicy(2), ThreadPolicy(0)):
+            enc.threads = policy
+            out.append(enc.embed(patches))
+        assert all(np.array_equal(out[0], o) for o in out[1:]), n
+        assert out[0].shape == (n, enc.embedding_dim)
+
+
+def test_the_bundled_torch_users_take_the_policy(tmp_path):
+    """vMF hands its threads to its encoder's policy; the detectors default to a fixed 1 thread."""
+    from baselines.vmf import VMFTracker
+    from mot_bench.detectors.centernet import CenterNetDetector
+
+    assert VMFTracker(threads=2).encoder.threads.threads == 2 and VMFTracker().encoder.threads.threads == 0
+    assert CenterNetDetector().policy.threads == 1 and CenterNetDetector(threads=0).policy.threads == 0
+
+
+def test_free_cores_meter_counts_other_processes():
+    """A CPU-bound child process takes about one core out of what the meter reports free."""
+    meter = FreeCores()
+    if not meter.available:
+        pytest.skip("no /proc/stat here")
+    assert threads_for(0.0, 4) == 1 and threads_for(1.8, 4) == 2 and threads_for(1.7, 4) == 1
+    assert threads_for(9.0, 2) == 2
+    free = meter.measure_now(0.3)
+    assert free is not None and 0.0 <= free <= affinity_cores()
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        meter.measure_now(0.2)  # let the child start
+        loaded = meter.measure_now(0.5)
+    finally:
+        hog.kill()
+        hog.wait()
+    assert loaded is not None and loaded <= max(0.0, affinity_cores() - 0.5)
+
+
+def test_the_policy_travels_to_worker_processes_without_its_pool():
+    import pickle
+
+    policy = ThreadPolicy(2)
+    policy.map(abs, [-1, -2])
+    copy = pickle.loads(pickle.dumps(policy))
+    assert copy.threads == 2 and copy.map(abs, [-3, -4]) == [3, 4]
+    assert policy_module.REMEASURE_S > policy_module.MEASURE_S
