@@ -17,11 +17,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from typing import Iterable
 
 import numpy as np
 import pytest
 
-FRAMES, PASSES = 30, 3
+FRAMES, PASSES = 30, 4
 
 
 def _frames() -> list[np.ndarray]:
@@ -45,9 +46,10 @@ def _frames() -> list[np.ndarray]:
 class _Frames:
     """A sequence whose frames are held in memory (the detector's time only is measured)."""
 
-    def __init__(self, frames: list[np.ndarray]) -> None:
+    def __init__(self, frames: Iterable[np.ndarray]) -> None:
         from mot_bench.data.sequence import ArrayFrames, Dataset, Sequence, SequenceInfo
 
+        frames = list(frames)
         h, w = frames[0].shape[:2]
         seq = Sequence(SequenceInfo("clip", 30.0, w, h, len(frames), "video"), ArrayFrames(np.stack(frames)))
         self.dataset = Dataset("video:clip", "video", {"clip": seq})
@@ -76,6 +78,9 @@ def measure(condition: str) -> dict[str, float]:
         detectors = {str(n): _detector(n) for n in counts}
         detectors["default"] = _default_detector()  # the plug-in's own default, whatever it is
         times: dict[str, list[float]] = {k: [] for k in detectors}
+        warm = _Frames(clip.dataset["clip"].frames[k] for k in range(1, 6))
+        for det in detectors.values():  # first calls allocate and tune (oneDNN primitives): not timed
+            run_detector(warm.dataset, det, "centernet", None, "all")
         for _ in range(PASSES):
             for key, det in detectors.items():
                 result = run_detector(clip.dataset, det, "centernet", None, "all")

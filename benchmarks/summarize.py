@@ -37,6 +37,9 @@ GAP_NOTES = {
                  "that the output stays bit-identical), stacking the per-track states for it, and the reference's "
                  "tracked/lost/removed list bookkeeping (kept: the output depends on it) are most of our time",
     "vmf_threads": "the default re-measures the free cores only at each sequence's first embedding and every 10 s",
+    "detect_threads": "a second thread speeds the network up on an idle machine, and the default keeps one: a count "
+                      "that followed the machine's load would move boxes (the network's float results differ in the "
+                      "last bits between counts); threads=2 or threads=0 (adaptive) are there to ask for",
     "cli": "start-up imports beyond numpy",
     "eval": "the eval path's imports beyond numpy (~0.05 s) and its scoring of the file",
     "in_process": "TrackEval's pipeline is faster here",
@@ -114,6 +117,8 @@ def targets(data: dict) -> list[str]:
         for t in ("sort", "bytetrack") for scene in ("base", "dense40"))
     vmf_threads = [(cond, _extra(data, f"test_vmf_default_threads[{cond}]").get("default_over_best"))
                    for cond in ("loaded", "idle")]
+    detect_threads = [(cond, _extra(data, f"test_detector_default_threads[{cond}]").get("default_over_best"))
+                      for cond in ("loaded", "idle")]
     cli = _extra(data, "bench_cli.py::test_cli_startup").get("version_over_import_numpy")
     whole_eval = _extra(data, "bench_cli.py::test_eval_whole_process")
     evals = [(ref, whole_eval.get(f"{ref}_over_mot_bench_eval")) for ref in ("trackeval", "motmetrics")]
@@ -159,6 +164,10 @@ def targets(data: dict) -> list[str]:
                 lambda v: v <= 1.5, "vmf_threads"),
         _target("vMF default threads: time / best fixed count's, nothing started beside it", vmf_threads[1:],
                 "<= 1.2", lambda v: v <= 1.2, "vmf_threads"),
+        _target("learned detector default threads (1, fixed): time / best fixed count's, beside a CPU hog",
+                detect_threads[:1], "<= 1.5", lambda v: v <= 1.5, "detect_threads"),
+        _target("learned detector default threads (1, fixed): time / best fixed count's, nothing started beside it",
+                detect_threads[1:], "<= 1.2", lambda v: v <= 1.2, "detect_threads"),
         _target("`mot-bench --version` / `python -c \"import numpy\"` (whole processes)", [("", cli)], "<= 1.5",
                 lambda v: v <= 1.5, "cli"),
         _target("`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)",
