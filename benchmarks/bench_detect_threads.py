@@ -8,7 +8,7 @@ benchmark; the recorded load average shows what else ran) and ``loaded`` (one CP
 detector, started before the detectors are built and killed after). Per condition the detector runs with 1 thread,
 with every core, and with the default; ``default_over_best`` is the default's time over the best fixed count's (the
 issue's targets: loaded <= 1.5, idle <= 1.2). Each timing is the best of a few passes of
-:func:`mot_bench.detection.benchmark.run_detector` (the detector's own time, frames decoded outside it) over the
+:func:`mot_bench.run.detect.run_detector` (the detector's own time, frames decoded outside it) over the
 first frames of PETS09-S2L1's real video at 640x360 when ``../shared`` has it, else rendered frames of the embedded
 benchmark, alternating the counts so that outside load hits all alike.
 """
@@ -57,7 +57,7 @@ class _Frames:
 
 def _detector(threads: int):
     from mot_bench.plugins import build
-    from mot_bench.reid.checkpoint import CheckpointError
+    from mot_bench.training.checkpoint import CheckpointError
 
     try:
         return build("detectors", "centernet", [f"threads={threads}"])[0]
@@ -67,7 +67,7 @@ def _detector(threads: int):
 
 def measure(condition: str) -> dict[str, float]:
     """Seconds per frame for each thread count (and the default) under ``condition``."""
-    from mot_bench.detection.benchmark import run_detector
+    from mot_bench.run.detect import run_detector
     from mot_bench.threads import affinity_cores
 
     cores = affinity_cores()
@@ -107,7 +107,7 @@ def test_detector_default_threads(benchmark, condition: str) -> None:
     benchmark.extra_info.update(condition=condition, **result)
     det = _default_detector()
     clip = _Frames(_frames()[:5])
-    from mot_bench.detection.benchmark import run_detector
+    from mot_bench.run.detect import run_detector
 
     benchmark.pedantic(run_detector, args=(clip.dataset, det, "centernet", None, "all"), rounds=1, iterations=1)
 

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 import torch
 
-from mot_bench.detection.checkpoint import committed_path, load_detector
-from mot_bench.detection.loss import detection_loss
-from mot_bench.detection.model import CenterNetSmall
-from mot_bench.detection.predict import Predictor
-from mot_bench.detection.targets import BatchTargets, encode
-from mot_bench.reid.checkpoint import CheckpointError
+from mot_bench.centernet.checkpoint import committed_path, load_detector
+from mot_bench.centernet.loss import detection_loss
+from mot_bench.centernet.model import CenterNetSmall
+from mot_bench.centernet.predict import Predictor
+from mot_bench.centernet.targets import BatchTargets, encode
+from mot_bench.training.checkpoint import CheckpointError
 
 FRAME_HW = (360, 640)
 
@@ -79,7 +79,7 @@ def test_training_step_batch16_256x384(benchmark, precision):
 @pytest.fixture(scope="module")
 def onnx_session(network, tmp_path_factory):
     ort = pytest.importorskip("onnxruntime")
-    from mot_bench.detection.onnx_export import export_onnx
+    from mot_bench.centernet.onnx_export import export_onnx
 
     path = export_onnx(network, tmp_path_factory.mktemp("onnx") / "det.onnx")
     options = ort.SessionOptions()
@@ -90,7 +90,7 @@ def onnx_session(network, tmp_path_factory):
 @pytest.mark.parametrize("runtime", ["pytorch", "onnxruntime"])
 def test_network_only_pytorch_against_onnxruntime_1_thread(benchmark, network, onnx_session, frame, runtime):
     """The network alone (no decoding) on one padded 640x360 frame, 1 thread: compare the two rows' means."""
-    from mot_bench.detection.predict import frames_to_tensor
+    from mot_bench.centernet.predict import frames_to_tensor
 
     x = frames_to_tensor([frame])
     if runtime == "pytorch":

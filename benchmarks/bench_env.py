@@ -14,7 +14,7 @@ from mot_bench import plugins
 from mot_bench.data.sequence import Tracks
 from mot_bench.metrics import evaluate_sequence
 from mot_bench.protocol import Cell
-from mot_bench.runner import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 from mot_bench.tracker import TrackUpdate
 
 
@@ -53,7 +53,7 @@ def direct_loop(dataset, name: str) -> dict:
 
 def test_env_overhead_iou(benchmark, mot15_root):
     dataset, name = _dataset(mot15_root)
-    spec = RunSpec("iou", detector="file")
+    spec = RunSpec.of("iou", detector="file")
 
     def through_env():
         return run_cell(dataset, Cell(None, name), spec).metrics

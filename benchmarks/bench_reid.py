@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from mot_bench.reid.checkpoint import CheckpointError
+from mot_bench.training.checkpoint import CheckpointError
 from mot_bench.reid.embed import ReidEncoder, load_encoder
 from mot_bench.reid.models import ReidModel
 from mot_bench.reid.toy import toy_patches

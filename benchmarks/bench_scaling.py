@@ -81,7 +81,7 @@ def _vmf_scene(people: int, n_frames: int) -> tuple[list[np.ndarray], list[np.nd
 @pytest.mark.parametrize("people", [5, 20, 80])
 def test_vmf_realtime(benchmark, people: int, threads: int) -> None:
     from mot_bench.plugins import build
-    from mot_bench.reid.checkpoint import CheckpointError
+    from mot_bench.training.checkpoint import CheckpointError
 
     old = torch.get_num_threads()
     torch.set_num_threads(threads)

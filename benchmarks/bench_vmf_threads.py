@@ -28,7 +28,7 @@ PEOPLE, FRAMES, PASSES = 20, 40, 3
 
 def _tracker(threads: int):
     from mot_bench.plugins import build
-    from mot_bench.reid.checkpoint import CheckpointError
+    from mot_bench.training.checkpoint import CheckpointError
 
     try:
         return build("trackers", "vmf", [f"threads={threads}"])[0]

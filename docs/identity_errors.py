@@ -28,7 +28,7 @@ from mot_bench.data.specs import load_dataset
 from mot_bench.errors import MotBenchError
 from mot_bench.geometry import centre_distances, iou_matrix
 from mot_bench.protocol import cells
-from mot_bench.runner import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 
 
 def classify(gt: GroundTruth, tracks: Tracks, counts: Counter, jumps: dict[str, list[float]],
@@ -84,7 +84,7 @@ def _main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     dataset = load_dataset(args.dataset)
-    spec = RunSpec(args.tracker, args.param, detector=args.detector, detector_params=args.detector_param,
+    spec = RunSpec.of(args.tracker, args.param, detector=args.detector, detector_params=args.detector_param,
                    seed=args.seed)
     group_of = {k: meta.attributes.get("lookalike_group") for k, meta in dataset.identities().items()}
     counts: Counter = Counter()

@@ -21,7 +21,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 from importlib import metadata
-from typing import Any, Callable, TypeVar
+from typing import Any, Callable, Mapping, TypeVar
 
 from mot_bench.errors import ConfigError, MotBenchError, PluginError
 from mot_bench.tracker import REQUIRED_METHODS as TRACKER_METHODS
@@ -287,20 +287,47 @@ class ResolvedPlugin:
         return instance
 
 
-def resolve_plugin(kind: str, name: str, pairs: list[str] | None = None) -> ResolvedPlugin:
-    """Find, load and check a plug-in and parse its ``NAME=VALUE`` parameters, once for a whole run."""
+def check_values(cls: Any, values: Mapping[str, Any], plugin_name: str = "", option: str = "--param") -> dict[str, Any]:
+    """Typed constructor keywords (a script's or a declaration's), checked against ``cls``'s signature as
+    :func:`parse_params` checks strings: unknown names refused, a value of the default's type (an int where a float
+    is expected is taken as that float; a bool is never a number)."""
+    params = parameters_of(cls)
+    valid = ", ".join(f"{n}={p.default!r}" if p.default is not inspect.Parameter.empty else n for n, p in params.items())
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if name not in params:
+            who = f" for {plugin_name}" if plugin_name else ""
+            raise ConfigError(f"{option} {name}: unknown parameter{who} (valid parameters: {valid or 'none'})")
+        default = params[name].default
+        kind = type(default) if default is not inspect.Parameter.empty and default is not None else None
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        elif kind in (bool, int, float, str) and value is not None and (
+                not isinstance(value, kind) or (kind is not bool and isinstance(value, bool))):
+            raise ConfigError(f"{option} {name}={value!r}: expected {kind.__name__} (valid parameters: {valid})")
+        out[name] = value
+    return out
+
+
+def resolve_plugin(kind: str, name: str, pairs: list[str] | Mapping[str, Any] | None = None) -> ResolvedPlugin:
+    """Find, load and check a plug-in and its parameters, once for a whole run: ``NAME=VALUE`` strings (the command
+    line's) parsed by the constructor's signature, or typed values (a script's) checked against it."""
     spec = resolve(kind, name)
     cls = spec.load()
     if not callable(cls):
         raise PluginError(f"{kind[:-1]} {name!r}: {spec.target} is not a class")
     if isinstance(cls, type):
         check_interface(kind, name, cls)
-    params = parse_params(cls, pairs, name, option_of(kind))
+    if isinstance(pairs, Mapping):
+        params = check_values(cls, pairs, name, option_of(kind))
+    else:
+        params = parse_params(cls, pairs, name, option_of(kind))
     accepted = parameters_of(cls)
     return ResolvedPlugin(kind, name, cls, params, defaults_of(cls), "fold" in accepted, "fold" in params)
 
 
-def build(kind: str, name: str, pairs: list[str] | None = None, **overrides: Any) -> tuple[Any, dict[str, Any]]:
+def build(kind: str, name: str, pairs: list[str] | Mapping[str, Any] | None = None,
+          **overrides: Any) -> tuple[Any, dict[str, Any]]:
     """Resolve, validate parameters and instantiate a plug-in; returns (instance, effective params)."""
     plugin = resolve_plugin(kind, name, pairs)
     instance = plugin.build(**overrides)

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from mot_bench.data.sequence import Dataset
 from mot_bench.errors import ConfigError
 
@@ -31,6 +33,14 @@ class Cell:
     @property
     def key(self) -> str:
         return self.sequence if self.fold is None else f"fold{self.fold}/{self.sequence}"
+
+    @classmethod
+    def from_key(cls, key: str) -> "Cell":
+        """The cell of a :attr:`key` (``fold<K>/<seq>`` or ``<seq>``)."""
+        head, sep, tail = key.partition("/")
+        if sep and head.startswith("fold") and head[4:].isdigit():
+            return cls(int(head[4:]), tail)
+        return cls(None, key)
 
 
 def has_protocol(dataset: Dataset) -> bool:
@@ -139,3 +149,17 @@ def check_file_name(name: str, what: str) -> str:
     if not name or name in (".", "..") or any(c in name for c in "/\\\0"):
         raise ConfigError(f"{what} {name!r} cannot be a file name (empty, '.' or '..', or has a path separator)")
     return name
+
+
+def draw_episode_seed(rng: np.random.Generator) -> int:
+    """The detector's seed of an episode, drawn from the episode's generator: the tracking environment draws it
+    from its ``np_random`` at reset, before the video (so one-video and named-video episodes of a reset seed see the
+    same detector seed)."""
+    return int(rng.integers(0, 2**31 - 1))
+
+
+def episode_seed(run_seed: int) -> int:
+    """The seed a detector gets in ``mot-bench run --seed run_seed``: :func:`draw_episode_seed` of Gymnasium's
+    ``np_random(run_seed)``. ``mot-bench detect`` and the detection cache reset detectors with it too, so their det
+    files replay to ``run``'s numbers."""
+    return draw_episode_seed(np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(run_seed)))))

@@ -89,6 +89,45 @@ def files_digest(files: Mapping[str, str | Path]) -> dict[str, str]:
     return {label: path_digest(path) for label, path in sorted(files.items())}
 
 
+# --- versions ------------------------------------------------------------------------------------------
+
+#: the distributions whose versions every output records (a run's config.json, a checkpoint's config.json, a row)
+RECORDED_DISTRIBUTIONS = ("numpy", "scipy", "gymnasium", "opencv-contrib-python-headless", "torch")
+
+
+def library_versions() -> dict[str, str]:
+    """mot-bench's, Python's and :data:`RECORDED_DISTRIBUTIONS`' versions (those installed): the one record of
+    what a run, a checkpoint and a leaderboard row were made with."""
+    import platform
+    from importlib import metadata
+
+    from mot_bench import __version__
+
+    out = {"mot_bench": __version__, "python": platform.python_version()}
+    for dist in RECORDED_DISTRIBUTIONS:
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def code_version() -> str:
+    """Package version plus the git commit when run from a checkout (``0.1.0+g1234abc``)."""
+    import subprocess
+
+    from mot_bench import __version__
+
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
+            text=True, timeout=5, check=False,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return f"{__version__}+g{commit}" if commit else __version__
+
+
 # --- code ----------------------------------------------------------------------------------------------
 
 def _source_files(module_name: str) -> tuple[Path | None, list[Path]]:

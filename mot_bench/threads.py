@@ -127,10 +127,9 @@ def torch_threads() -> int:
     """The process's torch thread count (its cap for a policy), without importing torch when nobody has."""
     import sys
 
-    torch = sys.modules.get("torch")
-    if torch is None:
-        import torch
-    return int(torch.get_num_threads())
+    if "torch" not in sys.modules:
+        import torch  # noqa: F401 - loaded here, read below
+    return int(sys.modules["torch"].get_num_threads())
 
 
 class ThreadPolicy:

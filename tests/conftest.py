@@ -38,7 +38,7 @@ def cache(tmp_path_factory):
 @pytest.fixture
 def detector_fold0_only(tmp_path, monkeypatch):
     """The committed detectors as if only fold 0 had been trained (for the missing-checkpoint errors)."""
-    from mot_bench.detection import checkpoint
+    from mot_bench.centernet import checkpoint
 
     root = tmp_path / "detector-models"
     (root / "centernet").mkdir(parents=True)

@@ -361,7 +361,7 @@ CASES = [
     Case("eval-empty-gt-folder", "eval",
          lambda t: ["eval", "--gt", str((t / "g").mkdir() or t / "g"), "--results", str((t / "r").mkdir() or t / "r")],
          "no ground truth found"),
-    Case("eval-format-unknown", "eval", lambda t: _eval(t, GT, RESULTS, "--format", "kitti"), "invalid choice: 'kitti'"),
+    Case("eval-format-unknown", "eval", lambda t: _eval(t, GT, RESULTS, "--format", "kitti"), "--format 'kitti': must be one of"),
     # plug-ins: import / construction (user errors of the whole run) -----------------------------------------
     Case("plugin-module-missing", "run --tracker", lambda t: run_mot(t, "no_such_module_xyz:Tracker"),
          "cannot import module 'no_such_module_xyz'"),

@@ -6,14 +6,14 @@ import pytest
 import torch
 
 from mot_bench.data.sequence import Detections, GroundTruth
-from mot_bench.detection.decode import nms, peaks
-from mot_bench.detection.evaluate import concat_sequences, detection_scores
-from mot_bench.detection.loss import cell_boxes, detection_loss, focal_loss, giou_loss
-from mot_bench.detection.model import STRIDE, CenterNetSmall
-from mot_bench.detection.predict import Predictor, frames_to_tensor
-from mot_bench.detection.targets import ALPHA, BatchTargets, encode, gaussian_radii
+from mot_bench.centernet.decode import nms, peaks
+from mot_bench.metrics.detection import concat_sequences, detection_scores
+from mot_bench.centernet.loss import cell_boxes, detection_loss, focal_loss, giou_loss
+from mot_bench.centernet.model import STRIDE, CenterNetSmall
+from mot_bench.centernet.predict import Predictor, frames_to_tensor
+from mot_bench.centernet.targets import ALPHA, BatchTargets, encode, gaussian_radii
 from mot_bench.errors import ConfigError
-from mot_bench.metrics.ap import average_precision
+from mot_bench.metrics.ap import detection_ap
 
 
 def _logit(p: np.ndarray) -> torch.Tensor:
@@ -149,7 +149,7 @@ def _gt_and_dets():
 def test_ap_by_height_scores_each_bin_on_its_own_people_and_boxes():
     gt, det = _gt_and_dets()
     s = detection_scores(gt, det)
-    assert s["AP"] == pytest.approx(average_precision(gt, det)["AP"])
+    assert s["AP"] == pytest.approx(detection_ap(gt, det)["AP"])
     # small (< 32 px): two GT boxes, two hits (0.9, 0.7) and one small false positive (0.6) ranked last: AP 1
     assert s["AP_small"] == pytest.approx(1.0) and s["num_gt_small"] == 2
     # medium: one GT, found at 0.8; the medium box at 0.95 is large-sized: not in this bin's ranking
@@ -166,17 +166,17 @@ def test_concatenated_sequences_score_as_one_and_frames_never_meet():
     gt, det = _gt_and_dets()
     g2, d2 = concat_sequences([(gt, det), (gt, det)])
     assert len(g2) == 2 * len(gt) and len(np.intersect1d(g2.frames[:4], g2.frames[4:])) == 0
-    assert average_precision(g2, d2)["AP"] == pytest.approx(average_precision(gt, det)["AP"])
+    assert detection_ap(g2, d2)["AP"] == pytest.approx(detection_ap(gt, det)["AP"])
 
 
 def test_the_settings_module_names_the_network_widths():
-    from mot_bench.detection import model, settings
+    from mot_bench.centernet import model, settings
 
     assert tuple(model.WIDTHS) == settings.WIDTHS
 
 
 def test_fold_summary_is_mean_and_sample_std_and_none_where_a_fold_lacks_a_value():
-    from mot_bench.detection.benchmark import summarise
+    from mot_bench.run.detect import summarise
 
     folds = {"fold0": {"AP": 0.6, "AP_small": None, "AP_medium": 0.5, "AP_large": 0.7, "AP_occluded": 0.1,
                        "AP_visible": 0.8, "Precision": 0.3, "Recall": 0.7, "fps": 20.0},
@@ -191,36 +191,39 @@ def test_fold_summary_is_mean_and_sample_std_and_none_where_a_fold_lacks_a_value
 # --- the detection cache's code digest --------------------------------------------------------------------------
 
 def test_code_digest_ignores_the_trainer_and_follows_the_box_code(tmp_path, monkeypatch):
-    """Editing train.py (or another training / scoring module) keeps the cached boxes; editing decoding makes them
-    again. The excluded modules exist, and none of them is imported by the modules that make boxes."""
+    """Editing train.py (or another training module) keeps the cached boxes; editing decoding or the detect engine
+    makes them again. The excluded modules exist, and none of them is imported by the modules that make boxes."""
     import ast
     import shutil
     from pathlib import Path
 
     import mot_bench
-    from mot_bench.detection import cache
+    from mot_bench.run import detection_cache as cache
 
     package = Path(mot_bench.__file__).resolve().parent
-    for name in cache.TRAINING_AND_SCORING_MODULES:
-        assert (package / "detection" / name).is_file(), name
-    box_modules = {p.stem for p in (package / "detection").glob("*.py")} - {
-        Path(n).stem for n in cache.TRAINING_AND_SCORING_MODULES}
-    for path in [*(package / "detection").glob("*.py"), *(package / "detectors").glob("*.py")]:
-        if path.parent.name == "detection" and path.stem not in box_modules:
-            continue
+    for name in cache.TRAINING_MODULES:
+        assert (package / "centernet" / name).is_file(), name
+    left_out = {Path(n).stem for n in cache.TRAINING_MODULES}
+    box_code = [p for p in (package / "centernet").glob("*.py") if p.stem not in left_out]
+    box_code += [*(package / "detectors").glob("*.py"), package / "run" / "detect.py", package / "run" / "detection_cache.py"]
+    for path in box_code:
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module:
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("mot_bench.centernet"):
                 imported = {node.module.rsplit(".", 1)[-1]} | {a.name for a in node.names}
-                if node.module.startswith("mot_bench.detection"):
-                    left_out = {Path(n).stem for n in cache.TRAINING_AND_SCORING_MODULES}
-                    assert not imported & left_out, f"{path.name} imports a module the digest leaves out: {node.module}"
+                assert not imported & left_out, f"{path.name} imports a module the digest leaves out: {node.module}"
 
     copy = tmp_path / "mot_bench"
-    for sub in ("detection", "detectors"):
+    for sub in ("centernet", "detectors"):
         shutil.copytree(package / sub, copy / sub)
+    (copy / "run").mkdir()
+    for name in ("detect.py", "detection_cache.py"):
+        shutil.copy(package / "run" / name, copy / "run" / name)
     monkeypatch.setattr(mot_bench, "__file__", str(copy / "__init__.py"))
     before = cache.code_digest()
-    (copy / "detection" / "train.py").write_text((copy / "detection" / "train.py").read_text() + "\n# edited\n")
+    (copy / "centernet" / "train.py").write_text((copy / "centernet" / "train.py").read_text() + "\n# edited\n")
     assert cache.code_digest() == before
-    (copy / "detection" / "decode.py").write_text((copy / "detection" / "decode.py").read_text() + "\n# edited\n")
-    assert cache.code_digest() != before
+    (copy / "centernet" / "decode.py").write_text((copy / "centernet" / "decode.py").read_text() + "\n# edited\n")
+    edited = cache.code_digest()
+    assert edited != before
+    (copy / "run" / "detect.py").write_text((copy / "run" / "detect.py").read_text() + "\n# edited\n")
+    assert cache.code_digest() != edited

@@ -11,10 +11,10 @@ import torch
 from mot_bench.cli import main
 from mot_bench.data.specs import load_dataset
 from mot_bench.data.splits import tracking_split
-from mot_bench.detection.checkpoint import load_detector
-from mot_bench.detection.train import DetectorSettings, train_detector
+from mot_bench.centernet.checkpoint import load_detector
+from mot_bench.centernet.train import DetectorSettings, train_detector
 from mot_bench.errors import ConfigError
-from mot_bench.reid.checkpoint import CheckpointError
+from mot_bench.training.checkpoint import CheckpointError
 
 TINY = dict(epochs=2, batch_size=4, lr=2e-3, lr_step=1, lr_gamma=0.5, seed=1, threads=1, frame_step=30,
             crop_height=64, crop_width=96, val_step=30)
@@ -175,7 +175,7 @@ def test_run_with_a_fold_lacking_its_detector_writes_nothing(cache, tmp_path, ca
 
 
 def test_weight_average_follows_the_weights_with_a_ramped_decay_and_round_trips():
-    from mot_bench.detection.ema import WeightAverage
+    from mot_bench.training.ema import WeightAverage
 
     torch.manual_seed(0)
     net = torch.nn.Sequential(torch.nn.Conv2d(1, 2, 1), torch.nn.BatchNorm2d(2))
@@ -260,7 +260,7 @@ def test_detection_board_rows_update_check_and_catch_a_retrained_checkpoint(trai
 
 def test_bf16_on_a_cpu_that_only_emulates_it_is_said_not_switched(tmp_path, tiny, monkeypatch):
     """An AVX2-only CPU runs bf16 autocast ~10x slower than float32: the trainer says so and keeps bf16."""
-    import mot_bench.detection.train as train_module
+    import mot_bench.centernet.train as train_module
 
     ds, learning, validation = tiny
     said: list[str] = []

@@ -9,8 +9,8 @@ from dataclasses import asdict
 
 import pytest
 
-from mot_bench.detection.checkpoint import MODELS_DIR, committed_path, load_detector
-from mot_bench.detection.settings import RESUME_KEYS, DetectorSettings
+from mot_bench.centernet.checkpoint import MODELS_DIR, committed_path, load_detector
+from mot_bench.centernet.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.detectors.centernet import CenterNetDetector
 
 FOLDS = sorted(int(p.name[4:]) for p in (MODELS_DIR / "centernet").glob("fold*") if (p / "config.json").is_file())

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from conftest import walking_dataset
-from mot_bench.envs.actions import update_to_action
+from mot_bench.data.actions import update_to_action
 from mot_bench.envs.tracking import TrackingEnv
 from mot_bench.errors import ActionError, ConfigError
 from mot_bench.metrics import evaluate_sequence
@@ -310,8 +310,8 @@ def test_negative_width_is_reported_with_plain_numbers(walk):
 
 
 def test_one_action_check_serves_env_runner_and_scorer():
-    """The scorer's check (mot_bench.envs.actions.check_frame_tracks): integral float ids, any id, no bounds."""
-    from mot_bench.envs.actions import BoxBounds, check_boxes, check_frame_tracks
+    """The scorer's check (mot_bench.data.actions.check_frame_tracks): integral float ids, any id, no bounds."""
+    from mot_bench.data.actions import BoxBounds, check_boxes, check_frame_tracks
 
     ids, boxes = check_frame_tracks(3, np.array([2.0, -5.0]), [[1, 2, 3, 4], [-1e6, 0, 5, 5]])
     assert ids.dtype == np.int64 and ids.tolist() == [2, -5] and boxes.shape == (2, 4)
@@ -339,7 +339,7 @@ def _space_env() -> TrackingEnv:
 @given(seed=st.integers(0, 2**32 - 1))
 def test_every_sampled_action_passes_the_check(seed):
     """What the action space samples (and so what check_env feeds) is what parse_action accepts, unchanged."""
-    from mot_bench.envs.actions import BoxBounds, parse_action
+    from mot_bench.data.actions import BoxBounds, parse_action
 
     space = _space_env().action_space
     space.seed(seed)
@@ -355,7 +355,7 @@ def test_every_sampled_action_passes_the_check(seed):
 @given(boxes=arrays(np.float64, st.tuples(st.integers(1, 40), st.just(4)),  # both sides of actions.SMALL
                     elements=st.floats(-500, 500) | st.sampled_from([np.nan, np.inf, -np.inf, 0.0, 320.0, -160.0])))
 def test_box_check_accepts_exactly_the_boxes_inside_the_bounds(boxes):
-    from mot_bench.envs.actions import BoxBounds, check_boxes
+    from mot_bench.data.actions import BoxBounds, check_boxes
 
     bounds = BoxBounds.for_frame(160, 120)
     inside = bool(np.isfinite(boxes).all() and (boxes[:, 2:] > 0).all()

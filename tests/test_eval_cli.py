@@ -187,9 +187,10 @@ def test_file_versus_folder_and_missing_sequence(tmp_path: Path, capsys) -> None
 
 
 def test_unknown_format_is_an_argument_error(capsys) -> None:
-    with pytest.raises(SystemExit) as e:
-        main(["eval", "--gt", "a", "--results", "b", "--format", "kitti"])
-    assert e.value.code == 2
+    """An unregistered format is refused first, in one line naming the scorable ones (exit 2)."""
+    assert main(["eval", "--gt", "a", "--results", "b", "--format", "kitti"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--format 'kitti': must be one of pdestre, mot, visdrone" in err
 
 
 def test_console_script_end_to_end() -> None:

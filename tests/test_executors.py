@@ -48,7 +48,7 @@ def _square_unless_two(x: int) -> int:
 
 
 def test_map_jobs_keeps_order_and_raises_a_jobs_error():
-    from mot_bench.executors import map_jobs
+    from mot_bench.parallel import map_jobs
 
     jobs = [(k,) for k in (5, 1, 4, 3)]
     assert list(map_jobs(_square_unless_two, jobs, workers=2)) == [25, 1, 16, 9] == list(map_jobs(_square_unless_two, jobs))

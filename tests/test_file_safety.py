@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from mot_bench.cli import main
-from mot_bench.reid.checkpoint import CheckpointError, load_model
+from mot_bench.reid.checkpoint import load_model
+from mot_bench.training.checkpoint import CheckpointError
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "mot_bench" / "models" / "vmf" / "fold0"

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from mot_bench.cli import main
+from mot_bench.data.formats import traits_of
 from mot_bench.data.sequence import Dataset, GroundTruth, Sequence, SequenceInfo
 from mot_bench.data.fingerprint import (
     dataset_fingerprint, differences, model_mismatch, recorded_fingerprint,
@@ -22,7 +23,8 @@ COMMITTED_META = {"variant": "default", "seed": 0, "generator_version": 2}
 def _dataset(kind: str = "synthetic", ids=(1, 2, 3), meta=None, spec: str = "synthetic") -> Dataset:
     gt = GroundTruth(frames=[1] * len(ids), ids=list(ids), boxes=[[0, 0, 10, 20]] * len(ids))
     seqs = {"a": Sequence(SequenceInfo("a", 30.0, 64, 48, 1, kind), gt=gt)}
-    return Dataset(spec=spec, kind=kind, sequences=seqs, meta=dict(COMMITTED_META if meta is None else meta))
+    return Dataset(spec=spec, kind=kind, sequences=seqs, meta=dict(COMMITTED_META if meta is None else meta),
+                   traits=traits_of(kind))
 
 
 def test_fingerprints_tell_people_apart():

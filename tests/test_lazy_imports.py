@@ -155,8 +155,8 @@ def test_tracker_modules_import_no_solver_opencv_or_torch() -> None:
 
 
 def test_the_action_check_and_the_scorer_import_no_gymnasium() -> None:
-    """``mot-bench eval`` scores through metrics.scorer, which shares envs.actions: neither needs Gymnasium."""
-    assert "gymnasium" not in imported_modules(code="import mot_bench.envs.actions, mot_bench.metrics.scorer")
+    """``mot-bench eval`` scores through metrics.scorer, which shares data.actions: neither needs Gymnasium."""
+    assert "gymnasium" not in imported_modules(code="import mot_bench.data.actions, mot_bench.metrics.scorer")
 
 
 def test_one_table_of_environment_ids() -> None:

@@ -168,7 +168,7 @@ def test_update_into_an_installed_copy_is_refused(tmp_path, monkeypatch, capsys)
 
     installed = tmp_path / "site-packages" / "leaderboards"
     shutil.copytree(REPO / "leaderboards", installed)
-    monkeypatch.setattr(lb, "PACKAGED_BOARD", installed)
+    monkeypatch.setattr(lb.board, "PACKAGED_BOARD", installed)  # the module that resolves the default board
     before = {p: p.read_bytes() for p in installed.rglob("*") if p.is_file()}
     assert main(["leaderboard"]) == 0
     assert "\nIOU " in capsys.readouterr().out  # read from the installed copy
@@ -180,8 +180,8 @@ def test_update_into_an_installed_copy_is_refused(tmp_path, monkeypatch, capsys)
 
 def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_path, cache, capsys):
     """tracking-learned rows replay det files made once per fold; their numbers are the live detector's."""
-    from mot_bench.detection.cache import COMPLETE, source_dir
-    from mot_bench.executors import worker_dataset
+    from mot_bench.run.detection_cache import COMPLETE, source_dir
+    from mot_bench.data.specs import worker_dataset
 
     board = tmp_path / "board"
     board.mkdir()
@@ -213,8 +213,8 @@ def test_a_board_on_cached_detections_equals_tracking_on_the_live_detector(tmp_p
 
 def test_a_replayed_boards_min_score_filters_the_cached_boxes_as_the_file_detector_does(tmp_path, cache, capsys):
     """detections.min_score keeps the cache of the whole output and replays only the boxes scoring at least T."""
-    from mot_bench.detection.cache import source_dir
-    from mot_bench.executors import worker_dataset
+    from mot_bench.run.detection_cache import source_dir
+    from mot_bench.data.specs import worker_dataset
 
     board = tmp_path / "board"
     board.mkdir()

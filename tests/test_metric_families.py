@@ -21,7 +21,7 @@ from mot_bench.metrics.openworld import FAMILY as OPEN_WORLD
 from mot_bench.metrics.openworld import evaluate_open_world
 from mot_bench.metrics.summary import summarize
 
-# The tables as the project printed them before the lists were derived (protocol_run.TABLE_KEYS + open-world,
+# The tables as the project printed them before the lists were derived (mot_bench.run.keys.TABLE_KEYS + open-world,
 # leaderboard.TASK_KEYS["tracking"], eval_cmd.TABLE_COLUMNS, report.build.TABLE_KEYS / FOLD_KEYS, plots.BAR_KEYS).
 BEFORE = {
     "run": ("MOTA", "MOTP", "IDF1", "HOTA", "F1", "IDSW", "FP", "FN", "ReID-Acc", "OOD-AUC-PR", "UnknownAsKnown"),

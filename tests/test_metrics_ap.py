@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from mot_bench.data.mot import read_mot_detections, read_mot_gt
 from mot_bench.data.sequence import Detections, GroundTruth
-from mot_bench.metrics import average_precision
+from mot_bench.metrics import detection_ap
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "mot15"
 
@@ -76,7 +76,7 @@ def _dets(rows) -> Detections:
 def test_hand_computed_curve() -> None:
     gt = _gt([(1, 0, 0, 10, 10), (1, 50, 0, 10, 10)])
     dets = _dets([(1, 0, 0, 10, 10, 0.9), (1, 200, 0, 10, 10, 0.8), (1, 50, 0, 10, 10, 0.7)])
-    r = average_precision(gt, dets)
+    r = detection_ap(gt, dets)
     np.testing.assert_allclose(r["recall"], [0.5, 0.5, 1.0])
     np.testing.assert_allclose(r["precision"], [1.0, 0.5, 2 / 3])
     assert r["AP"] == pytest.approx(0.5 * 1.0 + 0.5 * 2 / 3)
@@ -93,10 +93,10 @@ def test_duplicates_difficult_and_ignore_regions() -> None:
         (1, 320, 0, 10, 10, 0.95),  # inside an ignore region: ignored
         (2, 0, 0, 10, 10, 0.6),    # a frame without GT: FP
     ])
-    r = average_precision(gt, dets)
+    r = detection_ap(gt, dets)
     assert (r["tp"], r["fp"], r["ignored"], r["num_gt"]) == (1, 2, 2, 1)
     assert r["AP"] == 1.0  # full recall reached at precision 1 before any FP
-    assert average_precision(_gt([]), dets)["AP"] == 0.0
+    assert detection_ap(_gt([]), dets)["AP"] == 0.0
 
 
 @st.composite
@@ -119,7 +119,7 @@ def _case(draw):
 def test_equals_brute_force_reference(case) -> None:
     gt_rows, evaluated, det_rows = case
     gt = _gt(gt_rows, evaluated=np.array(evaluated, dtype=bool))
-    r = average_precision(gt, _dets(det_rows))
+    r = detection_ap(gt, _dets(det_rows))
     assert r["AP"] == pytest.approx(_brute_force_ap(gt_rows, evaluated, det_rows), abs=1e-12)
     assert 0.0 <= r["AP"] <= 1.0
     assert np.all(np.diff(r["recall"]) >= 0) and np.all((r["precision"] >= 0) & (r["precision"] <= 1))
@@ -129,5 +129,5 @@ def test_real_detections_are_scored() -> None:
     if not SHARED.is_dir():
         pytest.skip("../shared/data/mot15 is not available")
     gt = read_mot_gt(SHARED / "TUD-Campus" / "gt" / "gt.txt")
-    r = average_precision(gt, read_mot_detections(SHARED / "TUD-Campus" / "det" / "det.txt"))
+    r = detection_ap(gt, read_mot_detections(SHARED / "TUD-Campus" / "det" / "det.txt"))
     assert 0.5 < r["AP"] <= 1.0 and r["num_gt"] == 359 and r["tp"] + r["fp"] == 321

@@ -13,9 +13,9 @@ pytest.importorskip("onnxruntime")
 from onnx import TensorProto, helper, numpy_helper  # noqa: E402
 
 from mot_bench.cli import main  # noqa: E402
-from mot_bench.detection.checkpoint import save_checkpoint  # noqa: E402
-from mot_bench.detection.model import CenterNetSmall  # noqa: E402
-from mot_bench.detection.onnx_export import export_onnx, probe_frame, runtime_difference  # noqa: E402
+from mot_bench.centernet.checkpoint import save_checkpoint  # noqa: E402
+from mot_bench.centernet.model import CenterNetSmall  # noqa: E402
+from mot_bench.centernet.onnx_export import export_onnx, probe_frame, runtime_difference  # noqa: E402
 from mot_bench.detectors.centernet import CenterNetDetector  # noqa: E402
 from mot_bench.detectors.onnx import OnnxDetector, letterbox  # noqa: E402
 from mot_bench.errors import ConfigError, MotBenchError, PluginError  # noqa: E402

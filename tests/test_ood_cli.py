@@ -6,10 +6,11 @@ import json
 import numpy as np
 import pytest
 
+from mot_bench.parallel import Executor
 from mot_bench.cli import main
 from mot_bench.data.specs import load_dataset
 from mot_bench.data.splits import ood_split
-from mot_bench.leaderboard import TASK_RUNNERS
+from mot_bench.leaderboard import TASKS
 from mot_bench.ood.data import fold_data
 from mot_bench.reid.data import fold_patches
 from mot_bench.reid.train import TrainSettings, train_model
@@ -99,7 +100,7 @@ def test_one_dataset_with_an_ood_protocol_model(cache, reid_model, tmp_path, cap
     (["--scorer", "knn", "--fold", "1"], "was trained on fold 0"),
     (["--scorer", "knn", "--fold", "9"], "--fold 9 is out of range"),
     (["--scorer", "knn", "--threshold", "nan"], "--threshold must be a finite number"),
-    (["--scorer", "knn", "--workers", "0"], "--workers must be >= 1"),
+    (["--scorer", "knn", "--workers", "0"], "--workers 0: must be >= 1"),
     (["--scorer", "knn", "--ood-data", "/nonexistent/cuhk03"], "OOD data folder does not exist"),
     (["--scorer", "knn", "--setting", "one-dataset", "--ood-data", "/tmp"], "--ood-data is for the two-dataset"),
 ])
@@ -127,7 +128,7 @@ def test_leaderboard_update_and_check(reid_model, tmp_path):
     assert set(row["folds"]["0"]) == {"AUC-PR", "AUROC", "AUPR-OUT", "FPR95", "n_id", "n_ood", "checkpoint_sha256"}
     assert row["config"]["scorer"] == "maxcos" and row["config"]["setting"] == "two-dataset"
     assert leaderboard.check(tmp_path, log=lambda m: None) == []  # the same checkpoint reproduces its row
-    assert TASK_RUNNERS["ood"].__module__ == "mot_bench.ood.board"  # found by the leaderboard itself
+    assert TASKS["ood"].runner == "mot_bench.leaderboard.tasks.ood:run"  # registered in the leaderboard's one place
 
 
 def test_folder_of_fold_checkpoints(reid_model, capsys):
@@ -163,14 +164,14 @@ def test_workers_give_the_sequential_numbers(reid_model, tmp_path, capsys):
                 extra_config={"dataset": TINY, "fold": 1, "per_identity": 3, "protocol_task": "reid"},
                 progress=False, log=lambda m: None)
     ood_evaluate._EMBEDDINGS.clear()
-    parallel = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=2)
+    parallel = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", executor=Executor("local", 2))
     assert len(ood_evaluate._EMBEDDINGS) == 2  # the workers' embeddings are kept for the next scorer
     ood_evaluate._EMBEDDINGS.clear()
-    sequential = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=1)
+    sequential = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", executor=Executor("local", 1))
     assert ood_evaluate.ood_json(parallel) == ood_evaluate.ood_json(sequential)
     for k in (0, 1):
         np.testing.assert_array_equal(parallel["_scores"][k][0], sequential["_scores"][k][0])
-    cached = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", workers=2)  # from the kept embeddings
+    cached = ood_evaluate.evaluate("knn", TINY, str(root), fold_text="0,1", executor=Executor("local", 2))  # from the kept embeddings
     assert ood_evaluate.ood_json(cached) == ood_evaluate.ood_json(sequential)
     cli = run_json(["ood", "--scorer", "energy", "--model", str(root), "--dataset", TINY, "--fold", "0,1",
                     "--workers", "2"], capsys)

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mot_bench.errors import ConfigError
-from mot_bench.ood.metrics import (auc_pr, aupr_out, auroc, average_precision, confusion_at, fpr_at_tpr,
+from mot_bench.metrics.ranking import (auc_pr, aupr_out, auroc, confusion_at, ranking_ap, fpr_at_tpr,
                                    ood_metrics, pr_curve, thin_curve, tpr_threshold)
 
 
@@ -96,7 +96,7 @@ def test_properties(t, scale, shift):
     precision, recall, _ = pr_curve(s, y)
     assert recall[0] == 0.0 and precision[0] == 1.0 and recall[-1] == pytest.approx(1.0)
     assert np.all(np.diff(recall) >= 0)
-    assert average_precision(s, y) == pytest.approx(float(np.sum(np.diff(recall) * precision[1:])))
+    assert ranking_ap(s, y) == pytest.approx(float(np.sum(np.diff(recall) * precision[1:])))
     # the TPR threshold accepts at least 95% of ID; confusion counts add up
     tn_fp, fn_tp = confusion_at(s, y, tpr_threshold(s, y))
     assert fn_tp[1] >= 0.95 * y.sum() - 1e-9 and sum(tn_fp) == (~y).sum() and sum(fn_tp) == y.sum()

@@ -8,7 +8,7 @@ import torch
 from mot_bench import plugins
 from mot_bench.errors import ConfigError, PluginError
 from mot_bench.ood.api import OODContext, OODScorer, build_scorer, check_requirements, checked_scores, fit_scorer
-from mot_bench.ood.metrics import auroc
+from mot_bench.metrics.ranking import auroc
 from mot_bench.reid.embed import ReidEncoder
 from mot_bench.reid.models import ReidModel
 

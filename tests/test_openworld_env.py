@@ -9,15 +9,15 @@ from hypothesis import strategies as st
 
 from conftest import walking_dataset
 from mot_bench.data.sequence import Dataset, GroundTruth, Sequence, SequenceInfo, Tracks
-from mot_bench.envs.actions import update_to_action
+from mot_bench.data.actions import update_to_action
 from mot_bench.envs.tracking import TrackingEnv
 from mot_bench.errors import ActionError, ConfigError
 from mot_bench.metrics.openworld import (OPEN_WORLD_KEYS, SCORE_DECIMALS, add_open_world_counts,
                                          evaluate_open_world, person_mapper, summarize_open_world)
-from mot_bench.ood.metrics import auc_pr
+from mot_bench.metrics.ranking import auc_pr
 from mot_bench.protocol import Cell
 from mot_bench.run.aggregate import aggregate
-from mot_bench.run.sequence import CellResult
+from mot_bench.run import CellResult
 from mot_bench.tracker import TrackUpdate
 
 # four people, ids are global identities 10, 20, 30, 40, standing still in two frames

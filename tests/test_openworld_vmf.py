@@ -10,7 +10,7 @@ from mot_bench.metrics.openworld import OPEN_WORLD_KEYS
 from mot_bench.protocol import Cell
 from mot_bench.reid.embed import load_encoder
 from mot_bench.reid.train import TrainSettings, train_model
-from mot_bench.run.sequence import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 from mot_bench.testing import walking_dataset
 from mot_bench.tracker import TrackUpdate
 
@@ -87,7 +87,7 @@ def drive(tracker: VMFTracker, dataset) -> list[TrackUpdate]:
 
 
 def run(dataset, params: list[str]):
-    result = run_cell(dataset, Cell(None, "walk"), RunSpec("vmf", params, "oracle", CLEAN))
+    result = run_cell(dataset, Cell(None, "walk"), RunSpec.of("vmf", params, "oracle", CLEAN))
     assert result.status == "ok", result.error
     return result.metrics
 
@@ -174,7 +174,7 @@ def test_committed_encoder_names(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
         VMFTracker(encoder="vmf", fold=9)
     monkeypatch.undo()
-    from mot_bench.reid.checkpoint import CheckpointError
+    from mot_bench.training.checkpoint import CheckpointError
 
     with pytest.raises(CheckpointError, match="no such checkpoint folder"):
         VMFTracker(encoder=str(tmp_path / "missing"))

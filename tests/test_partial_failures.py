@@ -35,7 +35,7 @@ def test_reid_failed_fold_stops_or_is_partial(cache, tmp_path):
     ds = multi_day_dataset(n_ids=6, days=4, frames=4)
     root = _per_fold_models(ds, tmp_path / "m")
     (root / "fold1" / "model.pt").write_bytes(b"not a checkpoint")
-    from mot_bench.reid.checkpoint import CheckpointError
+    from mot_bench.training.checkpoint import CheckpointError
 
     with pytest.raises(CheckpointError):
         evaluate_folds(str(root), ds, "0,1")
@@ -87,25 +87,53 @@ def test_ood_cli_exit_status_and_json_of_a_partial_run(tiny_models, tmp_path, ca
     assert main(argv + ["--keep-going"]) == 1 and "partial mean" in capsys.readouterr().out
 
 
+class CursedTracker:
+    """A plain tracker that raises on every frame: its method fails at run time, not on load."""
+
+    def reset(self, info):
+        pass
+
+    def update(self, detections, frame):
+        raise RuntimeError("cursed")
+
+
 def test_leaderboard_failed_method_stops_or_is_listed(cache, tmp_path, capsys):
     board = tmp_path / "board"
     board.mkdir()
-    (board / "methods.json").write_text(json.dumps({"benchmark": "synthetic:tiny", "tasks": {"tracking": [
+    methods = {"benchmark": "synthetic:tiny", "tasks": {"tracking": [
         {"method": "IOU", "tracker": "iou", "detector": "oracle", "folds": "0", "check_folds": [0]},
-        {"method": "Broken", "tracker": "no_such_tracker", "detector": "oracle", "folds": "0", "check_folds": [0]},
-    ]}}))
+        {"method": "Broken", "tracker": f"{__name__}:CursedTracker", "detector": "oracle", "folds": "0",
+         "check_folds": [0]},
+    ]}}
+    (board / "methods.json").write_text(json.dumps(methods))
     argv = ["leaderboard", "--leaderboard", str(board)]
     assert main(argv + ["--update"]) == 2
-    assert "no_such_tracker" in capsys.readouterr().err
+    assert "cursed" in capsys.readouterr().err
     assert main(argv + ["--update", "--keep-going"]) == 1
     captured = capsys.readouterr()
     assert "failed: method tracking/Broken" in captured.err and "PARTIAL result: 1 of 2 methods failed" in captured.err
     rows = json.loads((board / "synthetic-tiny" / "pdestre-v1" / "tracking.json").read_text())["rows"]
     assert [r["method"] for r in rows] == ["IOU"]  # the failed method has no row, the other one is written
-    # the committed IOU row's method now fails to re-run (its tracker went away)
-    (board / "methods.json").write_text((board / "methods.json").read_text().replace('"iou"', '"gone_tracker"'))
+    # the committed IOU row's method now fails to re-run (its tracker raises)
+    methods["tasks"]["tracking"][0]["tracker"] = f"{__name__}:CursedTracker"
+    (board / "methods.json").write_text(json.dumps(methods))
     assert main(argv + ["--check", "--method", "IOU"]) == 2
-    assert "gone_tracker" in capsys.readouterr().err
+    assert "cursed" in capsys.readouterr().err
     assert main(argv + ["--check", "--keep-going"]) == 1
     out = capsys.readouterr().out
-    assert "tracking/IOU: re-run failed:" in out and "gone_tracker" in out and "tracking/Broken: no committed row" in out
+    assert "tracking/IOU: re-run failed:" in out and "cursed" in out and "tracking/Broken: no committed row" in out
+
+
+def test_a_declaration_naming_an_unknown_tracker_is_refused_on_load(tmp_path, capsys):
+    """Declarations are checked when methods.json is read, before anything runs (--keep-going too): one line naming
+    the file and the key."""
+    board = tmp_path / "board"
+    board.mkdir()
+    (board / "methods.json").write_text(json.dumps({"benchmark": "synthetic:tiny", "tasks": {"tracking": [
+        {"method": "IOU", "tracker": "iou", "params": ["t_min=x"], "folds": "0"},
+    ]}}))
+    for extra in ([], ["--keep-going"]):
+        assert main(["leaderboard", "--leaderboard", str(board), "--update", *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "methods.json: tasks.tracking[0] (IOU).params: --param of tracker 'iou'" in err[0]
+        assert "expected int" in err[0] and not (board / "synthetic-tiny").exists()

@@ -18,6 +18,7 @@ from mot_bench.data.patches import (
     save_patch_folder,
     save_patchset_npz,
 )
+from mot_bench.data.formats import traits_of
 from mot_bench.data.sequence import Dataset, GroundTruth, Sequence, SequenceInfo
 from mot_bench.data.video import ImageFolderFrames
 from mot_bench.errors import ConfigError, DatasetFormatError
@@ -76,7 +77,7 @@ def dataset(tmp_path: Path) -> Dataset:
     no_frames = Sequence(info=SequenceInfo("vid-c", 30.0, FW, FH, 6, "synthetic"), frames=None,
                          gt=GroundTruth(frames=[1], ids=[3], boxes=[[1, 1, 5, 5]]))
     seqs.append(no_frames)
-    return Dataset(spec="test", kind="synthetic", sequences={s.name: s for s in seqs})
+    return Dataset(spec="test", kind="synthetic", sequences={s.name: s for s in seqs}, traits=traits_of("synthetic"))
 
 
 # -- crop_patch --------------------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ from conftest import walking_dataset
 from mot_bench import plugins
 from mot_bench.errors import ConfigError, PluginError
 from mot_bench.protocol import Cell
-from mot_bench.run.sequence import RunSpec, TrackerTimeout, run_cell, time_budget
+from mot_bench.run import RunSpec, TrackerTimeout, run_cell, time_budget
 from mot_bench.tracker import Tracker
 
 PLUGIN_PKG = Path(__file__).parent / "data" / "plugin_pkg"
@@ -146,15 +146,15 @@ def test_bundled_detectors_come_from_entry_points():
 )
 def test_faulty_tracker_fails_its_cell_only(cls, reason):
     ds = walking_dataset()
-    result = run_cell(ds, Cell(None, "walk"), RunSpec(f"{__name__}:{cls.__name__}"))
+    result = run_cell(ds, Cell(None, "walk"), RunSpec.of(f"{__name__}:{cls.__name__}"))
     assert result.status == "failed" and reason in result.error
-    good = run_cell(ds, Cell(None, "walk"), RunSpec("test-echo"))
+    good = run_cell(ds, Cell(None, "walk"), RunSpec.of("test-echo"))
     assert good.status == "ok" and good.metrics is not None and good.frames == 20
 
 
 def test_hanging_tracker_hits_frame_budget():
     ds = walking_dataset(n_frames=3)
-    result = run_cell(ds, Cell(None, "walk"), RunSpec(f"{__name__}:SlowTracker", frame_budget=0.05))
+    result = run_cell(ds, Cell(None, "walk"), RunSpec.of(f"{__name__}:SlowTracker", frame_budget=0.05))
     assert result.status == "failed" and "per-frame budget" in result.error
 
 

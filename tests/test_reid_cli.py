@@ -6,6 +6,7 @@ import shlex
 
 import pytest
 
+from mot_bench.parallel import Executor
 from mot_bench.cli import main
 from mot_bench.cli.reid_cmd import evaluate_folds, format_report
 from mot_bench.reid.data import fold_patches
@@ -56,7 +57,7 @@ def test_reid_scores_folds_and_guards_against_leakage(cache, tmp_path, capsys):
     for key in ("mAP", "Rank-1", "Rank-20", "MeanDirection"):
         assert 0.0 <= out[key] <= 1.0 and out["std"][key] >= 0.0
     assert "mean" in format_report(out) and "MeanDirection" in format_report(out)
-    parallel = evaluate_folds(str(root), ds, workers=2)  # folds in two processes: the same numbers
+    parallel = evaluate_folds(str(root), ds, executor=Executor("local", 2))  # folds in two processes: the same numbers
     parallel.pop("_results")
     assert parallel == out
     # one fold's checkpoint scored on another fold of the same data would test on training data

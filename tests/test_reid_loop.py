@@ -1,4 +1,4 @@
-"""The shared training loop (mot_bench.reid.loop) trains exactly what the trainers trained before it existed.
+"""The shared training loop (mot_bench.training.loop) trains exactly what the trainers trained before it existed.
 
 The digests below are the SHA-256 of the state dicts (keys sorted, raw tensor bytes) and the per-epoch losses of
 2-epoch trainings on procedural patches, recorded with the trainers as they were before the loop was shared

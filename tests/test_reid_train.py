@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from mot_bench.errors import ConfigError, MotBenchError
-from mot_bench.reid.checkpoint import CheckpointError, load_model
+from mot_bench.reid.checkpoint import load_model
+from mot_bench.training.checkpoint import CheckpointError
 from mot_bench.reid.embed import embed_patches, load_encoder
 from mot_bench.reid.losses import estimate_mean_directions
 from mot_bench.reid.toy import toy_patches
@@ -153,7 +154,7 @@ def test_bad_checkpoints_are_one_line_errors(tmp_path, toy):
     ("embedding_dim", 1, "--embedding-dim must be >= 2, got 1"),
 ])
 def test_every_trainer_checks_its_schedule_alike(field, value, message):
-    """vMF/ArcFace and SimCLR share one schedule check (mot_bench.reid.schedule): same option, same error."""
+    """vMF/ArcFace and SimCLR share one schedule check (mot_bench.training.schedule): same option, same error."""
     from mot_bench.reid.simclr import SimCLRSettings
 
     for settings in (TrainSettings, SimCLRSettings):
@@ -184,7 +185,7 @@ def test_settings_validation():
 
 
 def test_device_is_checked():
-    from mot_bench.reid.embed import resolve_device
+    from mot_bench.training.loop import resolve_device
 
     assert resolve_device("cpu").type == "cpu"
     with pytest.raises(ConfigError, match="not a torch device"):

@@ -20,7 +20,7 @@ from mot_bench.cli import main as cli_main
 from mot_bench.data.mot import read_mot_results
 from mot_bench.data.specs import load_dataset
 from mot_bench.errors import ConfigError, DatasetFormatError, MotBenchError
-from mot_bench.protocol_run import RunRequest, execute_run
+from mot_bench.run import RunRequest, execute_run
 from mot_bench.report import build_report
 from mot_bench.report.gif import CHANGE_THRESHOLD, Panel, render_overlay_gif
 from mot_bench.report.runs import _check_reid, load_run

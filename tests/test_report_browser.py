@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from mot_bench.protocol_run import RunRequest, execute_run
+from mot_bench.run import RunRequest, execute_run
 from mot_bench.report import build_report
 
 WIDTH = 1280

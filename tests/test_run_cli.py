@@ -348,18 +348,19 @@ def test_progress_counts_each_frame_once_whatever_the_executor():
     import io
 
     from mot_bench.data.specs import load_dataset
-    from mot_bench.executors import run_cells
+    from mot_bench.parallel import Executor
     from mot_bench.protocol import cells
-    from mot_bench.run.progress import Progress
-    from mot_bench.run.sequence import RunSpec
+    from mot_bench.run.execute import run_cells
+    from mot_bench.progress import Progress
+    from mot_bench.run import RunSpec
 
     dataset = load_dataset(TINY)
     todo = cells(dataset, "all", [None], "pdestre-v1")
-    spec = RunSpec("iou")
+    spec = RunSpec.of("iou")
     for pending, workers in ((todo[:1], 2), (todo[:2], 2), (todo[:2], 1)):
         total = sum(dataset[c.sequence].info.length for c in pending)
         bar = Progress(total, len(pending), "iou", stream=io.StringIO(), interval=0.0)
-        results = list(run_cells(dataset, TINY, False, pending, spec, workers=workers, progress=bar))
+        results = list(run_cells(dataset, TINY, False, pending, spec, Executor("local", workers), progress=bar))
         assert len(results) == len(pending) and bar.frames_done == total and bar.cells_done == len(pending)
         assert f"{total}/{total} frames" in bar.stream.getvalue().splitlines()[-1]
         assert all(f"/{total} frames" in line and int(line.split(", ")[1].split("/")[0]) <= total
@@ -435,7 +436,7 @@ def test_the_run_says_when_it_builds_the_embedded_benchmark(tmp_path, capsys, mo
 def test_progress_on_a_terminal_is_a_bar_and_a_log_gets_lines_in_time():
     import io
 
-    from mot_bench.run.progress import Progress
+    from mot_bench.progress import Progress
 
     class Terminal(io.StringIO):
         def isatty(self):

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 from mot_bench.cli import main
 from mot_bench.errors import ConfigError
-from mot_bench.reid.checkpoint import PROBE, CheckpointError, probe_embeddings
+from mot_bench.reid.checkpoint import PROBE, probe_embeddings
+from mot_bench.training.checkpoint import CheckpointError
 from mot_bench.reid.embed import DEFAULT_MODELS_DIR, embed_patches, load_encoder
 from mot_bench.reid.models import patches_to_tensor
 from mot_bench.reid.simclr import (

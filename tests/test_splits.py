@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mot_bench.data.formats import traits_of
 from mot_bench.data.sequence import Dataset, GroundTruth, Sequence, SequenceInfo
 from mot_bench.data.splits import (
     PROTOCOLS,
@@ -28,7 +29,7 @@ NAMES_75 = [f"v{i:02d}" for i in range(75)]
 
 def _videos(names: list[str], kind: str = "pdestre", meta: dict | None = None) -> Dataset:
     seqs = {n: Sequence(SequenceInfo(n, 30.0, 64, 48, 10, kind)) for n in names}
-    return Dataset(spec="test", kind=kind, sequences=seqs, meta=meta or {})
+    return Dataset(spec="test", kind=kind, sequences=seqs, meta=meta or {}, traits=traits_of(kind))
 
 
 def reid_dataset(n_ids: int = 60, kind: str = "synthetic") -> Dataset:
@@ -44,7 +45,7 @@ def reid_dataset(n_ids: int = 60, kind: str = "synthetic") -> Dataset:
         ids = np.concatenate([np.full(r, p) for p, r in items])
         gt = GroundTruth(frames=frames, ids=ids, boxes=np.tile([1.0, 2.0, 10.0, 20.0], (len(ids), 1)))
         seqs[name] = Sequence(SequenceInfo(name, 30.0, 640, 480, 20, kind), frames=None, gt=gt, meta={"day": day})
-    return Dataset(spec="test", kind=kind, sequences=seqs)
+    return Dataset(spec="test", kind=kind, sequences=seqs, traits=traits_of(kind))
 
 
 # -- tracking ----------------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from mot_bench import plugins
 from mot_bench.cli import main
 from mot_bench.errors import PluginError
 from mot_bench.protocol import Cell
-from mot_bench.run.sequence import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 from mot_bench.tracker import Tracker, TrackerAdapter, TrackerProtocol, TrackUpdate, missing_methods
 
 PLAIN_TRACKER = '''\
@@ -110,7 +110,7 @@ def test_a_tracker_without_update_is_refused_before_any_frame(tmp_path, capsys):
 
 def test_plain_tracker_without_finish_plays_every_sequence():
     """A tracker without finish() used to fail every cell ("object has no attribute 'finish'")."""
-    result = run_cell(walking_dataset(), Cell(None, "walk"), RunSpec(f"{__name__}:Plain"))
+    result = run_cell(walking_dataset(), Cell(None, "walk"), RunSpec.of(f"{__name__}:Plain"))
     assert result.status == "ok", result.error
     assert result.frames == 20 and np.isfinite(result.metrics["MOTA"]) and len(result.tracks.frames) > 0
 

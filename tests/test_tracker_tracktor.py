@@ -11,13 +11,13 @@ import torch
 from baselines.cmc import estimate_warp, to_gray, warp_boxes
 from baselines.tracktor import TracktorTracker, _Track
 from mot_bench.cli import main
-from mot_bench.detection.decode import peaks, relocalise
-from mot_bench.detection.model import STRIDE
+from mot_bench.centernet.decode import peaks, relocalise
+from mot_bench.centernet.model import STRIDE
 from mot_bench.detectors.oracle import OracleDetector
 from mot_bench.errors import ConfigError, PluginError
 from mot_bench.geometry import iou_matrix
 from mot_bench.protocol import Cell
-from mot_bench.run.sequence import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 from mot_bench.testing import walking_dataset
 from mot_bench.tracker import TrackerAdapter
 
@@ -198,7 +198,7 @@ class GroundTruthRegressor(OracleDetector):
 
 def _spec(tracker: str, params: list[str] | None = None, detector: str = f"{__name__}:GroundTruthRegressor",
           detector_params: list[str] | None = None) -> RunSpec:
-    return RunSpec(tracker, params or [], detector=detector,
+    return RunSpec.of(tracker, params or [], detector=detector,
                    detector_params=detector_params or ["jitter=0", "fp_rate=0", "miss_rate=0", "occlusion_miss=0",
                                                        "small_miss=0", "score_noise=0"])
 
@@ -310,7 +310,7 @@ class NeedsRegress(JointTracker):
 
 def test_a_plain_class_declaring_needs_detector_receives_the_cells_detector():
     JointTracker.seen.clear()
-    result = run_cell(walking_dataset(), Cell(None, "walk"), RunSpec(f"{__name__}:JointTracker"))
+    result = run_cell(walking_dataset(), Cell(None, "walk"), RunSpec.of(f"{__name__}:JointTracker"))
     assert result.status == "ok", result.error
     assert len(JointTracker.seen) == 1 and isinstance(JointTracker.seen[0], OracleDetector)
 
@@ -320,12 +320,12 @@ def test_a_tracker_without_needs_detector_is_unchanged():
     assert not adapter.needs_detector and adapter.detector_methods == ()
     adapter.attach_detector(OracleDetector())  # a no-op: nothing is set on the plain class
     assert not hasattr(adapter.tracker, "detector")
-    assert run_cell(walking_dataset(), Cell(None, "walk"), RunSpec(f"{__name__}:PlainTracker")).status == "ok"
+    assert run_cell(walking_dataset(), Cell(None, "walk"), RunSpec.of(f"{__name__}:PlainTracker")).status == "ok"
 
 
 def test_needs_detector_without_attach_detector_is_refused_in_one_line():
     with pytest.raises(PluginError, match=r"NeedsDetectorNoHook has no attach_detector\(\) method"):
-        RunSpec(f"{__name__}:NeedsDetectorNoHook")
+        RunSpec.of(f"{__name__}:NeedsDetectorNoHook")
 
 
 def test_the_env_path_hands_the_detector_over_and_checks_it():

@@ -9,7 +9,7 @@ from mot_bench.data.sequence import Dataset, Sequence
 from mot_bench.errors import ConfigError
 from mot_bench.protocol import Cell
 from mot_bench.reid.train import TrainSettings, train_model
-from mot_bench.runner import RunSpec, run_cell
+from mot_bench.run import RunSpec, run_cell
 from mot_bench.testing import walking_dataset
 from mot_bench.tracker import TrackUpdate
 
@@ -64,7 +64,7 @@ def _ids_of_person_1(dataset: Dataset, result) -> set[int]:
 def test_reidentification_after_occlusion(walkers, model_dir, reid, lost_matching, expected_ids):
     """Eq. 13 (mean directions) or the lost-track stage each bring person 1 back; neither: a new id."""
     _, hidden = walkers
-    spec = RunSpec("vmf", [f"encoder={model_dir}", f"reid={reid}", f"lost_matching={lost_matching}",
+    spec = RunSpec.of("vmf", [f"encoder={model_dir}", f"reid={reid}", f"lost_matching={lost_matching}",
                            "reid_min_cos=0.3", "min_score=0"],
                    detector="oracle",
                    detector_params=["miss_rate=0", "occlusion_miss=0", "small_miss=0", "jitter=0", "fp_rate=0",

@@ -13,7 +13,8 @@ from scipy.stats import multivariate_normal
 
 from mot_bench.errors import ConfigError
 from mot_bench.reid import vos
-from mot_bench.reid.checkpoint import CONFIG, WEIGHTS, CheckpointError, load_model
+from mot_bench.reid.checkpoint import load_model
+from mot_bench.training.checkpoint import CONFIG, WEIGHTS, CheckpointError
 from mot_bench.reid.embed import DEFAULT_MODELS_DIR, default_checkpoint, load_encoder
 from mot_bench.reid.toy import toy_patches
 from mot_bench.reid.train import TrainSettings, train_model
@@ -364,7 +365,7 @@ def test_default_checkpoint_names_and_protocols():
 
 
 def test_a_training_state_from_before_vos_still_resumes(tmp_path, toy):
-    from mot_bench.reid.checkpoint import RESUME
+    from mot_bench.training.checkpoint import RESUME
 
     plain = _settings(vos=False, epochs=1)
     train_model(plain, toy, tmp_path / "old", **QUIET)

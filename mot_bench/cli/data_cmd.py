@@ -12,13 +12,13 @@ from mot_bench.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from mot_bench.data.specs import DEFAULT_DATASET, SPEC_FORMS
+    from mot_bench.data.specs import DEFAULT_DATASET, spec_forms
 
     p = sub.add_parser(
         "data",
         help="load a dataset and describe its sequences",
         description="Load a dataset spec and print one row per sequence with totals. "
-        f"Specs: {', '.join(SPEC_FORMS)}.",
+        f"Specs: {', '.join(spec_forms())}.",
     )
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
     p.add_argument("--skip-bad", action="store_true", help="skip unreadable sequences instead of failing")

@@ -50,13 +50,13 @@ def main(args: argparse.Namespace) -> int:
     from mot_bench import plugins
     from mot_bench.data.checks import warn
     from mot_bench.run.models import model_warnings
-    from mot_bench.run.progress import Progress
+    from mot_bench.progress import Progress
     from mot_bench.data.specs import load_dataset
-    from mot_bench.detection.benchmark import (
+    from mot_bench.run.detect import (
         SUMMARY_KEYS, build_detector, run_detector, score_fold, summarise, write_detections,
     )
     from mot_bench.io import write_bytes_atomic, write_json_atomic
-    from mot_bench.run.progress import note
+    from mot_bench.progress import note
     from mot_bench.protocol import select, select_sequences
 
     plugins.resolve("detectors", args.detector)  # an unknown name fails before the dataset loads
@@ -100,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
         "warnings": warnings,
     }
     if out is not None:
-        from mot_bench.detection.plots import pr_curve_png
+        from mot_bench.plotting import pr_curve_png
 
         for result in results:
             write_detections(out, result)

@@ -35,7 +35,6 @@ from mot_bench.errors import ConfigError, DatasetFormatError, MotBenchError
 from mot_bench.partial import ALLOW_PARTIAL_HELP, KEEP_GOING_HELP, exit_status, failure, mark, report
 from mot_bench.metrics import families
 
-FORMATS = ("mot", "pdestre", "visdrone")
 _ANNOTATION_SUBFOLDERS = ("annotations", "annotation")
 # (heading, key, kind): kind "%" prints a ratio as a percentage, "d" a count.
 # (heading, key, format): from the metric families (mot_bench.metrics.families), counts as integers
@@ -60,7 +59,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--gt", required=True, metavar="FILE|DIR", help="ground-truth file, or folder of sequences")
     p.add_argument("--results", required=True, metavar="FILE|DIR", help="result file, or folder of <seq>.txt")
-    p.add_argument("--format", choices=FORMATS, default="mot", help="annotation format (default: mot)")
+    p.add_argument("--format", default="mot", metavar="FORMAT",
+                   help=f"annotation format: {', '.join(scorable_formats())} or a registered one (default: mot)")
     p.add_argument("--benchmark", choices=("auto", "MOT15", "MOT16", "MOT17", "MOT20"), default="auto",
                    help="MOTChallenge GT rules for --format mot (default: auto-detect MOT15 vs MOT16/17)")
     p.add_argument("--wh-order", choices=("wh", "hw"), default="wh",
@@ -73,27 +73,28 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 # --- readers -----------------------------------------------------------------------------------------------
 
-Readers = tuple[Callable[[Path], GroundTruth], Callable[[Path], Tracks]]
+Readers = tuple[Callable[[Path], GroundTruth], Callable[[Path], Tracks], Callable[[Path], Any] | None]
+
+
+def scorable_formats() -> list[str]:
+    """The registered dataset formats that have ground-truth and result readers (:mod:`mot_bench.data.formats`)."""
+    from mot_bench.data.formats import formats
+
+    return [kind for kind, f in formats().items() if f.read_gt and f.read_results]
 
 
 def readers(fmt: str, benchmark: str = "auto", wh_order: str = "wh") -> Readers:
-    """The (GT reader, result reader) pair of a format."""
-    from mot_bench.data.mot import read_mot_gt, read_mot_results
+    """The (GT reader, result reader, sequence facts or None) of a registered format, with the eval options it
+    takes (``--benchmark`` for MOTChallenge GT, ``--wh-order`` for P-DESTRE annotations)."""
+    from mot_bench.data.formats import get_format, resolve
 
-    if fmt == "mot":
-        return (lambda p: read_mot_gt(p, benchmark)), read_mot_results
-    if fmt == "pdestre":
-        try:
-            from mot_bench.data.pdestre import read_pdestre_annotation
-        except ImportError as exc:
-            raise ConfigError(f"--format pdestre is not available: {exc}") from None
-
-        return (lambda p: read_pdestre_annotation(p, wh_order=wh_order)), read_mot_results
-    if fmt == "visdrone":
-        from mot_bench.data.visdrone import read_visdrone_annotation, read_visdrone_results
-
-        return read_visdrone_annotation, (lambda p: read_visdrone_results(p, categories={-1, 1}))
-    raise ConfigError(f"--format {fmt!r}: must be one of {', '.join(FORMATS)}")
+    found = get_format(fmt)
+    if found is None or not (found.read_gt and found.read_results):
+        raise ConfigError(f"--format {fmt!r}: must be one of {', '.join(scorable_formats())}")
+    options = {k: v for k, v in (("benchmark", benchmark), ("wh_order", wh_order)) if k in found.eval_options}
+    read_gt = resolve(found.read_gt, f"--format {fmt}: the reader")
+    facts = resolve(found.sequence_facts, f"--format {fmt}: the reader") if found.sequence_facts else None
+    return (lambda p: read_gt(p, **options)), resolve(found.read_results, f"--format {fmt}: the reader"), facts
 
 
 def gt_files(gt_dir: Path) -> dict[str, Path]:
@@ -124,31 +125,14 @@ def gt_files(gt_dir: Path) -> dict[str, Path]:
 
 # --- evaluation --------------------------------------------------------------------------------------------
 
-def sequence_facts(gt_path: Path, fmt: str) -> tuple[int | None, tuple[int, int] | None, str]:
-    """(length, (width, height), where they come from) of the sequence a GT file belongs to, when known.
-
-    Only a MOTChallenge ``<seq>/gt/gt.txt`` (or ``<seq>/gt.txt``) with a ``<seq>/seqinfo.ini`` says it.
-    """
-    if fmt != "mot":
-        return None, None, ""
-    folder = gt_path.parent.parent if gt_path.parent.name == "gt" else gt_path.parent
-    seqinfo = folder / "seqinfo.ini"
-    if not seqinfo.is_file():
-        return None, None, ""
-    from mot_bench.data.mot import read_seqinfo
-
-    info = read_seqinfo(seqinfo)
-    return info.length, (info.width, info.height), f"seqLength of {seqinfo}"
-
-
-def evaluate_files(gt_path: Path, results_path: Path, rd: Readers, fmt: str = "mot",
-                   name: str | None = None, warnings: list[str] | None = None) -> dict[str, Any]:
+def evaluate_files(gt_path: Path, results_path: Path, rd: Readers, name: str | None = None,
+                   warnings: list[str] | None = None) -> dict[str, Any]:
     """Score one result file; refuses what would give a meaningless number (see the module docstring). What it
     warns of (a file that may belong to another sequence ``name``) is appended to ``warnings``."""
     from mot_bench.data.checks import check_ground_truth, check_results_fit, pairing_warnings
     from mot_bench.metrics import evaluate_sequence
 
-    length, size, source = sequence_facts(gt_path, fmt)
+    length, size, source = rd[2](gt_path) if rd[2] is not None else (None, None, "")
     gt = rd[0](gt_path)
     check_ground_truth(gt, gt_path, length, source)
     tracks = rd[1](results_path)
@@ -160,7 +144,7 @@ def evaluate_files(gt_path: Path, results_path: Path, rd: Readers, fmt: str = "m
     return evaluate_sequence(gt, tracks)
 
 
-def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, fmt: str = "mot", keep_going: bool = False,
+def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, keep_going: bool = False,
                      warnings: list[str] | None = None) -> tuple[dict[str, Any], dict[str, Any] | None, list[dict[str, Any]]]:
     """(per-sequence results, combined result or None, failures) of every GT sequence of ``gt_dir``.
 
@@ -183,7 +167,7 @@ def evaluate_folders(gt_dir: Path, results_dir: Path, rd: Readers, fmt: str = "m
         try:
             if not result_path.is_file():
                 raise DatasetFormatError(f"no result file for sequence {name}", result_path)
-            per_seq[name] = evaluate_files(gt_path, result_path, rd, fmt, name, warnings)
+            per_seq[name] = evaluate_files(gt_path, result_path, rd, name, warnings)
         except MotBenchError as exc:
             if not keep_going:
                 raise
@@ -230,6 +214,7 @@ def main(args: argparse.Namespace) -> int:
     from mot_bench.metrics import METRICS_VERSION
     from mot_bench.metrics.summary import public
 
+    rd = readers(args.format, args.benchmark, args.wh_order)  # an unknown format first: before any file is read
     gt, results = Path(args.gt), Path(args.results)
     for flag, path in (("--gt", gt), ("--results", results)):
         if not path.exists():
@@ -239,10 +224,9 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"--gt is {kinds[gt.is_dir()]} but --results is {kinds[results.is_dir()]}: give two files or two folders"
         )
-    rd = readers(args.format, args.benchmark, args.wh_order)
     warnings: list[str] = []
     if not gt.is_dir():
-        result = evaluate_files(gt, results, rd, args.format, warnings=warnings)
+        result = evaluate_files(gt, results, rd, warnings=warnings)
         if args.json:
             print(json.dumps({**public(result), "warnings": warnings}, allow_nan=False))
         else:
@@ -250,7 +234,7 @@ def main(args: argparse.Namespace) -> int:
             print(f"metrics version {METRICS_VERSION}")
         return 0
     allow = getattr(args, "allow_partial", False)
-    per_seq, combined, failed = evaluate_folders(gt, results, rd, args.format, getattr(args, "keep_going", False) or allow,
+    per_seq, combined, failed = evaluate_folders(gt, results, rd, getattr(args, "keep_going", False) or allow,
                                                  warnings)
     report(failed, len(per_seq) + len(failed), "sequence")
     if args.json:

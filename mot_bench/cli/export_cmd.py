@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from mot_bench import plugins
-    from mot_bench.detection.onnx_export import export_onnx, probe_frame
+    from mot_bench.centernet.onnx_export import export_onnx, probe_frame
     from mot_bench.detectors.onnx import FINGERPRINT_KEY
     from mot_bench.detectors.centernet import CenterNetDetector
 
@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
     export_onnx(det.predictor.model, out,
                 {FINGERPRINT_KEY: json.dumps(fingerprint, sort_keys=True)} if fingerprint is not None else None)
     if not args.no_check:
-        from mot_bench.detection.onnx_export import runtime_difference
+        from mot_bench.centernet.onnx_export import runtime_difference
         from mot_bench.detectors.onnx import OnnxDetector
 
         try:

@@ -6,6 +6,8 @@ import json
 import sys
 from pathlib import Path
 
+from mot_bench.cli.options import add_executor_options, executor_of
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -29,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--readme", type=Path, default=None,
                    help="README whose generated section --update refreshes (default: the checkout's README.md "
                         "when updating the committed board, if it has markers)")
-    p.add_argument("--workers", type=int, default=1, help="parallel worker processes for runs (default 1)")
+    add_executor_options(p, "each method's cells or folds (--update and --check)")
     p.add_argument("--keep-going", action="store_true",
                    help="--update/--check: go on when a method fails (its committed row is kept), list the failures, "
                    "exit 1; default: stop at the first failure")
@@ -48,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
     allow = getattr(args, "allow_partial", False)
     failed: list[dict] | None = [] if getattr(args, "keep_going", False) or allow else None
     if args.update:
-        rows = lb.update(board, args.method, args.workers, log=log, failed=failed)
+        rows = lb.update(board, args.method, executor_of(args), log=log, failed=failed)
         readme = lb.readme_for(board, args.readme)
         refreshed = lb.update_readme(board, readme) if readme is not None else False
         for data in lb.all_boards(board):
@@ -59,7 +61,7 @@ def main(args: argparse.Namespace) -> int:
             report(failed, len(rows) + len(failed), "method")
         return exit_status(failed or [], len(rows) + len(failed or []), allow)
     if args.check:
-        problems = lb.check(board, args.method, args.workers, log=log, failed=failed)
+        problems = lb.check(board, args.method, executor_of(args), log=log, failed=failed)
         if problems:
             print(f"leaderboard check FAILED ({len(problems)} difference(s)):")
             for line in problems:

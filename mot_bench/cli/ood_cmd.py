@@ -18,6 +18,9 @@ from mot_bench.errors import ConfigError
 from mot_bench.partial import ALLOW_PARTIAL_HELP, KEEP_GOING_HELP, exit_status, report
 
 
+from mot_bench.cli.options import add_executor_options, executor_of
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from mot_bench.data.specs import DEFAULT_DATASET
     from mot_bench.ood.evaluate import DEFAULT_MODEL
@@ -50,8 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
     p.add_argument("--plot", metavar="DIR", default=None, help="write DIR/ood_pr.png and DIR/ood_confusion.png")
     p.add_argument("--out", metavar="DIR", default=None, help="write DIR/config.json + DIR/ood.json (for mot-bench report)")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="embed and score folds in N local processes (default 1; the numbers equal a sequential run)")
+    add_executor_options(p, "folds")
     p.add_argument("--json", action="store_true", help="print the ood.json dict (keys AUC-PR, AUROC, AUPR-OUT, FPR95)")
     p.add_argument("--keep-going", action="store_true", help=KEEP_GOING_HELP.format(unit="fold"))
     p.add_argument("--allow-partial", action="store_true", help=ALLOW_PARTIAL_HELP.format(unit="fold"))
@@ -60,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _config(args: argparse.Namespace, out: dict[str, Any]) -> dict[str, Any]:
     from mot_bench.protocol import DEFAULT_PROTOCOL
-    from mot_bench.protocol_run import code_version, library_versions
+    from mot_bench.provenance import code_version, library_versions
 
     return {
         "run": {"task": "ood", "scorer": out["scorer"], "scorer_params": out["params"], "model": out["model"],
@@ -79,7 +81,7 @@ def main(args: argparse.Namespace) -> int:
     if args.per_identity is not None and args.per_identity < 1:
         raise ConfigError(f"--per-identity must be >= 1, got {args.per_identity}")
     out = evaluate(args.scorer, args.dataset, args.model, args.setting, args.fold, args.param, args.ood_data,
-                   args.threshold, args.per_identity, args.device, args.workers, keep_going=args.keep_going or args.allow_partial)
+                   args.threshold, args.per_identity, args.device, executor_of(args), keep_going=args.keep_going or args.allow_partial)
     report(out["failed"], len(out["folds"]) + len(out["failed"]), "fold")
     result = ood_json(out)
     written: list[Path] = []

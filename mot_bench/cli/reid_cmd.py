@@ -25,6 +25,9 @@ from mot_bench.partial import ALLOW_PARTIAL_HELP, KEEP_GOING_HELP, exit_status, 
 from mot_bench.reid.folds import evaluate_folds, parse_folds
 
 
+from mot_bench.cli.options import add_executor_options, executor_of
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from mot_bench.data.specs import DEFAULT_DATASET
 
@@ -41,8 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--per-identity", type=int, default=None, metavar="N",
                    help="patches per identity and video (default: as in training)")
     p.add_argument("--device", default="cpu", help="cpu (default) or cuda")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="score folds in N local processes (default 1; the numbers equal a sequential run)")
+    add_executor_options(p, "folds")
     p.add_argument("--json", action="store_true", help="print JSON (keys mAP, Rank-1, Rank-20, MeanDirection)")
     p.add_argument("--keep-going", action="store_true", help=KEEP_GOING_HELP.format(unit="fold"))
     p.add_argument("--allow-partial", action="store_true", help=ALLOW_PARTIAL_HELP.format(unit="fold"))
@@ -98,9 +100,7 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--per-identity must be >= 1, got {args.per_identity}")
     if args.figures:
         return figures(args)
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
-    out = evaluate_folds(args.model, args.dataset, args.fold, args.per_identity, args.device, args.workers,
+    out = evaluate_folds(args.model, args.dataset, args.fold, args.per_identity, args.device, executor_of(args),
                          keep_going=args.keep_going or args.allow_partial)
     results = out.pop("_results")
     report(out["failed"], len(results) + len(out["failed"]), "fold")

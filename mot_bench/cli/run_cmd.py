@@ -62,8 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from mot_bench.protocol_run import RunRequest, execute_run, format_run_table
-    from mot_bench.run.progress import note
+    from mot_bench.run import RunRequest, execute_run, format_run_table
+    from mot_bench.progress import note
 
     if args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: must be >= 1")

@@ -3,7 +3,7 @@
 Learns on the fold's learning videos (every ``--frame-step``-th annotated frame, one augmented crop each),
 scores AP@0.5 on every ``--val-step``-th frame of its validation videos after each epoch and keeps the best
 epoch. Writes ``DIR/model.pt``, ``DIR/config.json`` (with the command that reproduces it), ``DIR/history.json``
-and, during training, ``DIR/resume.pt`` + ``DIR/best.pt`` (for ``--resume``). See mot_bench.detection.train.
+and, during training, ``DIR/resume.pt`` + ``DIR/best.pt`` (for ``--resume``). See mot_bench.centernet.train.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from mot_bench.errors import ConfigError
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The detector-only options of ``mot-bench train``."""
-    from mot_bench.detection.settings import DetectorSettings
+    from mot_bench.centernet.settings import DetectorSettings
 
     d = DetectorSettings()
     g = p.add_argument_group("detector (--model detector)")
@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"validate on every N-th annotated frame of the validation videos (default {d.val_step})")
     g.add_argument("--no-augment", action="store_true", help="no scale / flip / colour augmentation (centre crops)")
     g.add_argument("--no-ema", action="store_true",
-                   help="validate and keep the raw weights, not their moving average (mot_bench.detection.ema)")
+                   help="validate and keep the raw weights, not their moving average (mot_bench.training.ema)")
     g.add_argument("--precision", choices=("bf16", "fp32"), default=d.precision,
                    help="forward pass under bfloat16 autocast (about 3x faster on CPUs with AVX-512 BF16/AMX; the "
                         f"loss and the weights stay float32) or all float32 (default {d.precision})")
@@ -44,17 +44,14 @@ def _parse_crop(text: str) -> tuple[int, int]:
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:
-    from mot_bench.detection.settings import DetectorSettings
+    from mot_bench.centernet.settings import DetectorSettings
 
-    d = DetectorSettings()
     h, w = _parse_crop(args.crop)
-    batch = d.batch_size if args.batch_size is None else args.batch_size
-    return DetectorSettings(
-        epochs=args.epochs if args.epochs is not None else d.epochs, batch_size=batch,
-        lr=args.lr if args.lr is not None else d.lr, lr_step=args.lr_step if args.lr_step is not None else d.lr_step,
-        lr_gamma=args.lr_gamma if args.lr_gamma is not None else d.lr_gamma, seed=args.seed, threads=args.threads,
-        device=args.device, frame_step=args.frame_step, crop_height=h, crop_width=w, val_step=args.val_step,
-        augment=not args.no_augment, precision=args.precision, ema=not args.no_ema,
+    return DetectorSettings(  # the schedule options left out (None) take the detector's SCHEDULE_DEFAULTS
+        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_step=args.lr_step, lr_gamma=args.lr_gamma,
+        seed=args.seed, threads=args.threads, device=args.device, frame_step=args.frame_step, crop_height=h,
+        crop_width=w, val_step=args.val_step, augment=not args.no_augment, precision=args.precision,
+        ema=not args.no_ema,
     ).check()
 
 
@@ -92,14 +89,15 @@ def main(args: argparse.Namespace) -> int:
     if args.workers == 1 and args.executor == "local":
         codes = [train_fold(vars(args), k, dataset) for k in folds]
     else:
-        from mot_bench.executors import map_on, share_dataset
+        from mot_bench.data.specs import share_dataset
+        from mot_bench.parallel import Executor
 
         share_dataset(dataset, args.dataset)  # forked workers inherit it
         options = {**vars(args), "no_progress": True}  # one bar per worker would interleave
         options.pop("func", None)
         jobs = [(options, k) for k in folds]
-        codes = list(map_on(args.executor, train_fold_worker, jobs, args.workers, args.address,
-                            cpus_per_job=int(args.threads)))
+        codes = list(Executor(args.executor, args.workers, args.address).map(train_fold_worker, jobs,
+                                                                             cpus=int(args.threads)))
         if args.executor == "ray":  # Ray workers' own lines do not reach this terminal
             for k in folds:
                 print(f"fold {k}: wrote {_fold_out(vars(args), k, True) / 'model.pt'}")
@@ -115,7 +113,7 @@ def _fold_out(args: dict[str, Any], fold: int, several: bool) -> Path:
 
 def train_fold_worker(options: dict[str, Any], fold: int) -> int:
     """One fold in a worker process (local pool or Ray): the dataset from the worker's cache."""
-    from mot_bench.executors import worker_dataset
+    from mot_bench.data.specs import worker_dataset
 
     return train_fold(options, fold, worker_dataset(options["dataset"]))
 
@@ -124,7 +122,7 @@ def train_fold(options: dict[str, Any], fold: int, dataset: Any) -> int:
     """Train tracking fold ``fold``; lines of several folds start with ``fold K:``."""
     from mot_bench.cli.train_common import check_tracking_fold, dataset_meta, report_trained
     from mot_bench.data.splits import tracking_split
-    from mot_bench.detection.train import train_detector
+    from mot_bench.centernet.train import train_detector
 
     args = argparse.Namespace(**{**options, "fold": fold})
     several = not str(options["fold"]).strip().isdigit()

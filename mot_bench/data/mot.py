@@ -391,6 +391,18 @@ def write_mot_gt(path: str | Path, gt: GroundTruth, benchmark: str = "MOT17") ->
     _write_rows(path, rows)
 
 
+def sequence_facts(gt_path: str | Path) -> tuple[int | None, tuple[int, int] | None, str]:
+    """(length, (width, height), where they come from) of the sequence a GT file belongs to, when known: only a
+    MOTChallenge ``<seq>/gt/gt.txt`` (or ``<seq>/gt.txt``) with a ``<seq>/seqinfo.ini`` says it."""
+    gt_path = Path(gt_path)
+    folder = gt_path.parent.parent if gt_path.parent.name == "gt" else gt_path.parent
+    seqinfo = folder / "seqinfo.ini"
+    if not seqinfo.is_file():
+        return None, None, ""
+    info = read_seqinfo(seqinfo)
+    return info.length, (info.width, info.height), f"seqLength of {seqinfo}"
+
+
 # --- split folders ----------------------------------------------------------------------------------------
 
 def is_sequence_dir(path: Path) -> bool:

@@ -12,9 +12,12 @@ Conventions, fixed for the whole project:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Protocol, runtime_checkable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mot_bench.data.formats import DatasetTraits
 
 
 @dataclass(frozen=True)
@@ -269,6 +272,9 @@ class Dataset:
     root: str | None = None
     skipped: dict[str, str] = field(default_factory=dict)  # sequence name -> reason (with --skip-bad)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: what the dataset is like, set by its loader from its format (None: its kind's registered format's); read it
+    #: through :func:`mot_bench.data.formats.dataset_traits`, what commands ask instead of the kind's name
+    traits: "DatasetTraits | None" = None
 
     def __iter__(self) -> Iterator[Sequence]:
         return iter(self.sequences.values())

@@ -1,5 +1,6 @@
 """Dataset specs (``synthetic``, ``synthetic:tiny``, ``pdestre:PATH``, ``mot:PATH``, ``visdrone:PATH``,
-``video:PATH``): one string on the command line selects a loader and its argument.
+``video:PATH``, and every format registered in :mod:`mot_bench.data.formats`): one string on the command line
+selects a format's loader and its argument.
 
 Loaders are imported when used, so a spec only needs the code of its own kind. Extra keyword options go to
 the loader (e.g. ``wh_order="hw"`` for P-DESTRE, ``cache_dir=`` for synthetic); an option the loader does not
@@ -7,55 +8,47 @@ accept is a :class:`~mot_bench.errors.ConfigError`.
 """
 from __future__ import annotations
 
-import importlib
 import inspect
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from mot_bench.data.formats import formats, get_format, resolve
 from mot_bench.data.sequence import Dataset
 from mot_bench.errors import ConfigError, DatasetFormatError
 
 DEFAULT_DATASET = "synthetic"
-SPEC_FORMS = ("synthetic", "synthetic:tiny", "pdestre:PATH", "mot:PATH", "visdrone:PATH", "video:PATH")
-SYNTHETIC_VARIANTS = ("default", "tiny")
-# kind -> (module, loader function); every path loader takes (root, skip_bad=...) except video
-_PATH_LOADERS = {
-    "pdestre": ("mot_bench.data.pdestre", "load_pdestre"),
-    "mot": ("mot_bench.data.mot", "load_mot"),
-    "visdrone": ("mot_bench.data.visdrone", "load_visdrone"),
-    "video": ("mot_bench.data.video", "load_video"),
-}
+
+
+def spec_forms() -> list[str]:
+    """Every registered format's spec form, for messages and ``--help``."""
+    return [f.spec_form for f in formats().values()]
 
 
 def _valid() -> str:
-    return "valid specs: " + ", ".join(SPEC_FORMS)
+    return "valid specs: " + ", ".join(spec_forms())
 
 
 def parse_spec(spec: str) -> tuple[str, str]:
-    """Split ``kind:argument``; ``synthetic`` alone means the default variant."""
+    """Split ``kind:argument`` by the format registry (:mod:`mot_bench.data.formats`); a format without a path
+    (``synthetic``) takes its default argument when none is given, and only its valid arguments."""
     if not isinstance(spec, str) or not spec.strip():
         raise ConfigError(f"empty dataset spec; {_valid()}")
     kind, sep, arg = spec.strip().partition(":")
-    kind = kind.strip().lower()
-    if kind == "synthetic":
-        variant = arg.strip() or "default"
-        if variant not in SYNTHETIC_VARIANTS:
-            raise ConfigError(f"unknown synthetic variant {variant!r} in spec {spec!r}; variants: {', '.join(SYNTHETIC_VARIANTS)}")
-        return kind, variant
-    if kind not in _PATH_LOADERS:
+    kind, arg = kind.strip().lower(), arg.strip()
+    fmt = get_format(kind)
+    if fmt is None:
         raise ConfigError(f"unknown dataset kind {kind!r} in spec {spec!r}; {_valid()}")
-    if not sep or not arg.strip():
+    if not fmt.takes_path:
+        arg = arg or (fmt.default_argument or "")
+        valid = list(resolve(fmt.arguments, "the arguments of") if fmt.arguments else [])
+        if valid and arg not in valid:
+            raise ConfigError(f"unknown {kind} variant {arg!r} in spec {spec!r}; variants: {', '.join(valid)}")
+        return kind, arg
+    if not sep or not arg:
         raise ConfigError(f"dataset spec {spec!r} needs a path ({kind}:PATH); {_valid()}")
-    return kind, arg.strip()
-
-
-def _loader(module: str, name: str) -> Callable[..., Dataset]:
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as exc:
-        raise ConfigError(f"the loader {module}.{name} is not available: {exc}") from None
+    return kind, arg
 
 
 def _call(loader: Callable[..., Dataset], kind: str, args: tuple[Any, ...], options: dict[str, Any]) -> Dataset:
@@ -72,23 +65,56 @@ def _call(loader: Callable[..., Dataset], kind: str, args: tuple[Any, ...], opti
 
 
 def load_dataset(spec: str = DEFAULT_DATASET, skip_bad: bool = False, **options: Any) -> Dataset:
-    """Load the dataset a spec names; ``skip_bad`` lets path loaders skip unreadable sequences."""
+    """Load the dataset a spec names, with its format's traits; ``skip_bad`` lets a loader that takes it skip
+    unreadable sequences."""
     kind, arg = parse_spec(spec)
-    if kind == "synthetic":
-        loader = _loader("mot_bench.data.synthetic", "load_synthetic")
-        dataset = _call(loader, kind, (arg,), options)
-    else:
-        path = Path(arg).expanduser()
-        if not path.exists():
-            raise DatasetFormatError(f"dataset path of spec {spec!r} does not exist", path)
-        loader = _loader(*_PATH_LOADERS[kind])
-        if kind == "video":
-            dataset = _call(loader, kind, (path,), options)
-        else:
-            dataset = _call(loader, kind, (path,), {"skip_bad": skip_bad, **options})
+    fmt = get_format(kind)
+    assert fmt is not None  # parse_spec refused an unknown kind
+    loader = resolve(fmt.loader, "the loader")
+    argument: Any = arg
+    if fmt.takes_path:
+        argument = Path(arg).expanduser()
+        if not argument.exists():
+            raise DatasetFormatError(f"dataset path of spec {spec!r} does not exist", argument)
+    if "skip_bad" in inspect.signature(loader).parameters:
+        options = {"skip_bad": skip_bad, **options}
+    dataset = _call(loader, kind, (argument,), options)
     if not dataset.spec:
         dataset.spec = spec
+    dataset.traits = fmt.traits
     return dataset
+
+
+def build_pending(spec: str) -> str | None:
+    """The line to say before loading ``spec`` takes long because it builds its data first (the embedded benchmark,
+    once), else None."""
+    kind, variant = parse_spec(spec)
+    if kind != "synthetic":
+        return None
+    from mot_bench.data.cache import default_cache_dir
+    from mot_bench.data.synthetic.dataset import is_built
+
+    if is_built(variant):
+        return None
+    return (f"building the embedded benchmark synthetic:{variant} into {default_cache_dir()} "
+            "(first use only; the default benchmark takes minutes)")
+
+
+_loaded: dict[tuple[str, bool], Dataset] = {}
+
+
+def worker_dataset(spec: str, skip_bad: bool = False) -> Dataset:
+    """The dataset of ``spec``, loaded once per process (a worker of :mod:`mot_bench.parallel` rebuilds it from its
+    name; one forked from a driver that called :func:`share_dataset` inherits it)."""
+    key = (spec, skip_bad)
+    if key not in _loaded:
+        _loaded[key] = load_dataset(spec, skip_bad=skip_bad)
+    return _loaded[key]
+
+
+def share_dataset(dataset: Dataset, spec: str | None = None, skip_bad: bool = False) -> None:
+    """Make an already loaded dataset the one :func:`worker_dataset` returns (forked workers inherit it)."""
+    _loaded[(spec or dataset.spec, skip_bad)] = dataset
 
 
 def describe_dataset(dataset: Dataset) -> list[dict[str, Any]]:

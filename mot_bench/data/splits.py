@@ -55,12 +55,11 @@ from typing import Any, Iterable, Mapping, Sequence as Seq
 import numpy as np
 
 from mot_bench.data.sequence import Dataset, Sequence
+from mot_bench.data.formats import dataset_traits
 from mot_bench.errors import ConfigError
 
 TASKS = ("tracking", "reid", "ood")
 _TASK_CODES = {"tracking": 1, "reid": 2, "ood": 3}
-GLOBAL_IDENTITY_KINDS = frozenset({"pdestre", "synthetic"})
-FOLD_KINDS = ("synthetic", "pdestre")  # dataset kinds with protocol folds (others only with official split files)
 REID_PARTS = ("learning", "gallery", "query")
 Unit = tuple[int, str]  # (identity, day)
 
@@ -197,14 +196,16 @@ def split_names(names: Iterable[str], fold: int, protocol: str = DEFAULT_PROTOCO
 
 
 def has_folds(dataset: Dataset) -> bool:
-    """Whether ``dataset`` has protocol folds (kinds in :data:`FOLD_KINDS`, or official split files)."""
-    return dataset.kind in FOLD_KINDS or bool(dataset.meta.get("official_splits"))
+    """Whether ``dataset`` has protocol folds (its format's traits say so, or official split files do)."""
+    return dataset_traits(dataset).protocol_folds or bool(dataset.meta.get("official_splits"))
 
 
 def no_folds_reason(dataset: Dataset) -> str:
     """Why ``dataset`` has no folds, for messages: ``<spec> (<kind>) has no protocol folds (...)``."""
-    return (f"{dataset.spec} ({dataset.kind}) has no protocol folds (only {' and '.join(FOLD_KINDS)} datasets or "
-            "datasets with official split files have them)")
+    from mot_bench.data.formats import kinds_with
+
+    return (f"{dataset.spec} ({dataset.kind}) has no protocol folds (only {' and '.join(kinds_with('protocol_folds'))} "
+            "datasets or datasets with official split files have them)")
 
 
 def no_folds_line(dataset: Dataset) -> str:
@@ -247,7 +248,7 @@ def identities_are_global(dataset: Dataset) -> bool:
     flag = dataset.meta.get("identities_global")
     if flag is not None:
         return bool(flag)
-    return dataset.kind in GLOBAL_IDENTITY_KINDS
+    return dataset_traits(dataset).identities_global
 
 
 def has_identity_gallery(dataset: Dataset) -> bool:

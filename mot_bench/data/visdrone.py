@@ -215,6 +215,12 @@ def format_visdrone_results(tracks: Tracks, category: int = 1) -> str:
     return "".join(lines)
 
 
+def read_evaluated_results(path: str | Path) -> Tracks:
+    """A VisDrone-MOT (or MOTChallenge-style) result file's rows that ``mot-bench eval`` scores: pedestrian and
+    unspecified-category rows."""
+    return read_visdrone_results(path, categories={-1, 1})
+
+
 def write_visdrone_results(path: str | Path, tracks: Tracks, category: int = 1) -> None:
     """Write ``tracks`` as a VisDrone-MOT result file (atomically)."""
     write_text_atomic(path, format_visdrone_results(tracks, category))

@@ -38,14 +38,6 @@ def sequence_rng(seed: int, sequence_name: str, frame: int = 0) -> np.random.Gen
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(key)))
 
 
-def episode_seed(run_seed: int) -> int:
-    """The seed a detector gets in ``mot-bench run --seed run_seed``: the first draw of Gymnasium's
-    ``np_random(run_seed)`` (the tracking environment draws it at reset, before the video). ``mot-bench detect``
-    and the detection cache reset detectors with it too, so their det files replay to ``run``'s numbers."""
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(run_seed))))
-    return int(rng.integers(0, 2**31 - 1))
-
-
 class Detector:
     """Base class of detection sources."""
 

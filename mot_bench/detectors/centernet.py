@@ -1,4 +1,4 @@
-"""The learned pedestrian detector (:mod:`mot_bench.detection`) as a detection source.
+"""The learned pedestrian detector (:mod:`mot_bench.centernet`) as a detection source.
 
 ``--detector centernet`` runs the committed checkpoint of the cell's tracking fold
 (``mot_bench/models/detector/centernet/fold<K>``, trained on that fold's learning videos only), so a tracking run
@@ -36,7 +36,7 @@ class CenterNetDetector(Detector):
             an idle 2-core machine and never collapses beside other work (BENCHMARKS.md, bench_detect_threads).
             0 adapts to the free cores (fastest on a shared machine; boxes then may differ between runs).
         regress_window: the re-localisation window of ``regress`` (default 0.3: the previous box's centre +- 0.3 of
-            its width and height; :func:`mot_bench.detection.decode.relocalise` says why).
+            its width and height; :func:`mot_bench.centernet.decode.relocalise` says why).
 
     Re-localisation (``regress(frame_number, frame, boxes)``, what Tracktor-style trackers call): the heatmap's peak
     near each given box and the box regressed at it. The network's dense outputs of the last frame are kept, so a
@@ -47,8 +47,8 @@ class CenterNetDetector(Detector):
 
     def __init__(self, model: str = "centernet", fold: int = 0, min_score: float = 0.05, nms_iou: float = 0.6,
                  threads: int = 1, regress_window: float = REGRESS_WINDOW) -> None:
-        from mot_bench.detection.checkpoint import COMMITTED, committed_path, load_detector
-        from mot_bench.detection.predict import Predictor
+        from mot_bench.centernet.checkpoint import COMMITTED, committed_path, load_detector
+        from mot_bench.centernet.predict import Predictor
 
         if not regress_window > 0:
             raise ConfigError(f"regress_window must be > 0 (a fraction of the box's size), got {regress_window}")
@@ -95,7 +95,7 @@ class CenterNetDetector(Detector):
     def regress(self, frame_number: int, frame: np.ndarray | None, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Re-localise ``(M, 4) x y w h`` boxes of the previous frame in this one: ``(M, 4)`` boxes, ``(M,)`` scores
         (the heatmap value at the peak found; 0 where the window lies outside the map)."""
-        from mot_bench.detection.decode import relocalise
+        from mot_bench.centernet.decode import relocalise
 
         dense = self._outputs(frame_number, frame)
         assert frame is not None  # _outputs refuses None

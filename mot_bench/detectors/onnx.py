@@ -170,15 +170,15 @@ class OnnxDetector(Detector):
         super().reset(sequence, seed)
 
     def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
-        from mot_bench.detection.decode import nms
-        from mot_bench.detection.predict import frames_to_tensor
+        from mot_bench.centernet.decode import nms
+        from mot_bench.centernet.predict import frames_to_tensor
 
         if frame is None:
             raise ConfigError("the onnx detector needs frames")
         if self.layout == "centernet":
             import torch
 
-            from mot_bench.detection.decode import peaks
+            from mot_bench.centernet.decode import peaks
 
             x = frames_to_tensor([frame]).numpy()
             heat, size, offset = self.policy.onnx_session(self.model_path).run(None, {self.input_name: x})

@@ -3,7 +3,7 @@
 Versioned ids: a change that alters scores bumps the version (``-v0`` -> ``-v1``), as Gymnasium does.
 ``gymnasium.make("mot_bench:mot_bench/Tracking-v0")`` imports mot_bench and so registers them too.
 Registration names entry points as strings, and this package imports neither Gymnasium nor the environment
-module, so importing it (e.g. for :mod:`mot_bench.envs.actions`, the action check the scorer shares) stays cheap.
+module, so importing it (e.g. for :mod:`mot_bench.data.actions`, the action check the scorer shares) stays cheap.
 """
 from __future__ import annotations
 

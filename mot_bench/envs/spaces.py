@@ -1,7 +1,7 @@
 """The environment's observation and action spaces (see :mod:`mot_bench.envs.tracking` for what they hold).
 
 Built from the frame size, the longest episode and the tracker's gallery, so an environment is its spaces plus
-its episode logic; the boxes' bounds are :class:`~mot_bench.envs.actions.BoxBounds`, the same the action check
+its episode logic; the boxes' bounds are :class:`~mot_bench.data.actions.BoxBounds`, the same the action check
 uses.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from mot_bench.envs.actions import MAX_TRACK_ID, BoxBounds
+from mot_bench.data.actions import MAX_TRACK_ID, BoxBounds
 
 NAME_CHARSET = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.+ ")
 

@@ -50,9 +50,10 @@ import gymnasium as gym
 import numpy as np
 
 from mot_bench.data.sequence import Dataset, Sequence, Tracks
-from mot_bench.envs.actions import MAX_TRACK_ID, OPTIONAL_TRACK_FIELDS, BoxBounds, parse_action
+from mot_bench.data.actions import MAX_TRACK_ID, OPTIONAL_TRACK_FIELDS, BoxBounds, parse_action
 from mot_bench.envs.spaces import TrackActionSpace, action_space, observation_space
 from mot_bench.errors import ActionError, ConfigError
+from mot_bench.protocol import draw_episode_seed
 
 __all__ = ["MAX_TRACK_ID", "OPTIONAL_TRACK_FIELDS", "TrackActionSpace", "TrackingEnv", "gallery_array"]
 
@@ -116,8 +117,7 @@ class TrackingEnv(gym.Env):
             raise ConfigError(f"no sequences selected from dataset {self.dataset.spec!r}")
         self.sequence_names = list(sequences)
         if isinstance(detector, str):
-            pairs = [f"{k}={v}" for k, v in (detector_params or {}).items()]
-            self.detector, self.detector_params = plugins.build("detectors", detector, pairs)
+            self.detector, self.detector_params = plugins.build("detectors", detector, dict(detector_params or {}))
             self.detector_name = detector
         else:
             self.detector, self.detector_params, self.detector_name = detector, dict(detector_params or {}), _name_of(detector)
@@ -195,7 +195,7 @@ class TrackingEnv(gym.Env):
         # The detector's seed is drawn first and the video second, so a one-video environment (what `mot-bench
         # run` plays) and an explicit options["sequence"] see the same detector seed for a given reset seed.
         # The detector's noise depends on (seed, sequence, frame) only, so episodes are reproducible.
-        self._detector_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self._detector_seed = draw_episode_seed(self.np_random)
         if "sequence" in options:
             name = options["sequence"]
             if name not in self.sequence_names:

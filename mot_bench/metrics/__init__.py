@@ -12,7 +12,10 @@ Modules, one job each:
 - :mod:`~mot_bench.metrics.openworld`: ReID-Acc, OOD-AUC-PR, UnknownAsKnown (trackers reporting identities);
 - :mod:`~mot_bench.metrics.summary`: the published key set derived from additive counts;
 - :mod:`~mot_bench.metrics.scorer`: ``SequenceScorer``, ``evaluate_sequence``, ``combine``;
-- :mod:`~mot_bench.metrics.ap`: detection AP@0.5, PASCAL VOC 2012 style.
+- :mod:`~mot_bench.metrics.ap`: detection AP@0.5, PASCAL VOC 2012 style (``detection_ap``);
+  :mod:`~mot_bench.metrics.detection`: a detector's scores (AP by height and visibility, precision, recall);
+- :mod:`~mot_bench.metrics.ranking`: ranking metrics of a binary score, scikit-learn's definitions (``auc_pr``,
+  ``ranking_ap``, ``auroc``, FPR95): OOD detection and the open-world family.
 
 Names are imported lazily so that importing this package (e.g. for ``METRICS_VERSION``) loads no metric code.
 
@@ -44,7 +47,7 @@ _EXPORTS = {
     "FrameCounts": "scorer",
     "evaluate_sequence": "scorer",
     "combine": "scorer",
-    "average_precision": "ap",
+    "detection_ap": "ap",
 }
 
 __all__ = ["METRICS_VERSION", *_EXPORTS]

@@ -33,7 +33,7 @@ def voc_ap(recall: np.ndarray, precision: np.ndarray) -> float:
     return float(np.sum((mrec[changes] - mrec[changes - 1]) * mpre[changes]))
 
 
-def average_precision(gt: GroundTruth, detections: Detections, iou: float = 0.5) -> dict[str, Any]:
+def detection_ap(gt: GroundTruth, detections: Detections, iou: float = 0.5) -> dict[str, Any]:
     """AP of ``detections`` against ``gt``: ``{"AP", "precision", "recall", "tp", "fp", "num_gt", ...}``.
 
     ``precision`` and ``recall`` are the curves over the scored (not ignored) detections in descending

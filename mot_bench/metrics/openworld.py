@@ -9,7 +9,7 @@ matching that MOTA counts as TP: IoU >= 0.5 after the shared preprocessing, fed 
 
 - ``ReID-Acc``: of the matched boxes whose GT person is in the gallery ("known"), the fraction given that
   person's identity (a known person reported as ``-1`` counts as wrong; None when no known person was matched);
-- ``OOD-AUC-PR``: average precision (:func:`mot_bench.ood.metrics.auc_pr`, in-distribution = known person is
+- ``OOD-AUC-PR``: average precision (:func:`mot_bench.metrics.ranking.auc_pr`, in-distribution = known person is
   the positive class) of ``id_score`` over the matched boxes that carry a score; None (undefined) unless both
   known and unknown people were matched;
 - ``UnknownAsKnown``: the number of matched boxes of unknown people that were given a known identity.
@@ -117,7 +117,7 @@ def add_open_world_counts(all_counts: Iterable[Mapping[str, Any]]) -> dict[str, 
 
 def summarize_open_world(counts: Mapping[str, Any]) -> dict[str, Any]:
     """The published keys (:data:`OPEN_WORLD_KEYS`) from counts; an undefined ratio is None (null in JSON)."""
-    from mot_bench.ood.metrics import auc_pr
+    from mot_bench.metrics.ranking import auc_pr
 
     known = int(counts["known_matched"])
     is_id = np.asarray(counts["is_id"], dtype=bool)

@@ -17,7 +17,7 @@ from typing import Any, Iterable, Mapping, Union
 import numpy as np
 
 from mot_bench.data.sequence import GroundTruth, Tracks
-from mot_bench.envs.actions import check_frame_tracks
+from mot_bench.data.actions import check_frame_tracks
 from mot_bench.metrics.clear import FAMILY as CLEAR
 from mot_bench.metrics.families import FAMILIES
 from mot_bench.metrics.preprocess import FramePreprocessor, PreparedFrame, frames_to_score

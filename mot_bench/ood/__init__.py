@@ -10,7 +10,7 @@ confusion), ``data`` (ID / OOD patches per setting and fold), ``evaluate`` (per-
 from __future__ import annotations
 
 from mot_bench.ood.api import OODContext, OODScorer, build_scorer, checked_scores, fit_scorer
-from mot_bench.ood.metrics import auc_pr, aupr_out, auroc, confusion_at, fpr_at_tpr, ood_metrics, pr_curve
+from mot_bench.metrics.ranking import auc_pr, aupr_out, auroc, confusion_at, fpr_at_tpr, ood_metrics, pr_curve
 
 __all__ = ["OODContext", "OODScorer", "auc_pr", "aupr_out", "auroc", "build_scorer", "checked_scores",
            "confusion_at", "fit_scorer", "fpr_at_tpr", "ood_metrics", "pr_curve"]

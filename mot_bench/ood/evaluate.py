@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mot_bench.errors import ConfigError, MotBenchError
+from mot_bench.parallel import Executor
 from mot_bench.ood.api import OODContext, build_scorer, check_requirements, checked_scores, fit_scorer
 from mot_bench.ood.data import SETTINGS, OODData, fold_data, load_ood_folder, ood_source
-from mot_bench.ood.metrics import ood_metrics
+from mot_bench.metrics.ranking import ood_metrics
 
 if TYPE_CHECKING:
     from mot_bench.data.sequence import Dataset
@@ -56,7 +57,8 @@ def _default_checkpoint(name: str, fold: int, setting: str) -> Path:
 
 def resolve_models(ref: str, setting: str, folds: list[int], dataset: "Dataset") -> dict[int, Path]:
     """The checkpoint folder of each fold, refusing checkpoints that saw the fold's evaluation data."""
-    from mot_bench.reid.checkpoint import fold_checkpoints, read_config, resolve_checkpoint_dir, select_folds
+    from mot_bench.reid.checkpoint import read_config
+    from mot_bench.training.checkpoint import fold_checkpoints, resolve_checkpoint_dir, select_folds
 
     if ref in DEFAULT_MODEL_NAMES and not Path(ref).exists():
         return {k: _default_checkpoint(ref, k, setting) for k in folds}
@@ -166,7 +168,8 @@ def _check_models_fit(paths: dict[int, Path], dataset: "Dataset", setting: str) 
     two-dataset setting (ID = this dataset's people, none of them seen in training), an error in the one-dataset
     setting, whose ID / OOD split means "identities the model learnt / held out", which then means nothing."""
     from mot_bench.data.checks import warn
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+    from mot_bench.reid.checkpoint import read_config
+    from mot_bench.training.checkpoint import resolve_checkpoint_dir
     from mot_bench.data.fingerprint import model_mismatch
 
     for k, path in paths.items():
@@ -183,20 +186,20 @@ def _check_models_fit(paths: dict[int, Path], dataset: "Dataset", setting: str) 
 def evaluate(scorer: str, dataset_spec: "str | Dataset", model: str = DEFAULT_MODEL, setting: str = "two-dataset",
              fold_text: str | None = None, params: list[str] | None = None, ood_data: str | None = None,
              threshold: float | None = None, per_identity: int | None = None, device: str = "cpu",
-             workers: int = 1, keep_going: bool = False) -> dict[str, Any]:
+             executor: Executor | None = None, keep_going: bool = False) -> dict[str, Any]:
     """Every requested fold; returns the ood.json dict plus means/std and private ``_scores`` for plots.
 
     A fold that fails raises; with ``keep_going`` it is listed in ``failed`` (``{"fold": K, "reason": ...}``),
     the means cover the other folds and ``partial`` is true (means None when every fold failed).
 
-    ``workers > 1`` embeds and scores folds in a local process pool (the numbers equal the sequential ones);
+    ``executor`` embeds and scores folds as parallel jobs, a local pool or Ray (the numbers equal the sequential ones);
     embeddings already made in this process for the same checkpoint and patches are reused, not redone.
     """
     from mot_bench.data.specs import load_dataset
     from mot_bench.data.splits import fold_count
-    from mot_bench.executors import map_jobs
     from mot_bench.protocol import fold_list
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+    from mot_bench.reid.checkpoint import read_config
+    from mot_bench.training.checkpoint import resolve_checkpoint_dir
 
     if setting not in SETTINGS:
         raise ConfigError(f"--setting {setting!r}: expected one of {', '.join(SETTINGS)}")
@@ -205,8 +208,7 @@ def evaluate(scorer: str, dataset_spec: "str | Dataset", model: str = DEFAULT_MO
                           "identities of the dataset itself")
     if threshold is not None and not math.isfinite(threshold):
         raise ConfigError(f"--threshold must be a finite number, got {threshold}")
-    if workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    executor = executor or Executor()
     _, effective = build_scorer(scorer, params)  # bad names / parameters fail before any data is loaded
     dataset = load_dataset(dataset_spec) if isinstance(dataset_spec, str) else dataset_spec
     folds = fold_list(fold_text, fold_count("ood" if setting == "one-dataset" else "reid", dataset=dataset), [0])
@@ -231,8 +233,8 @@ def evaluate(scorer: str, dataset_spec: "str | Dataset", model: str = DEFAULT_MO
         jobs.append((scorer, params, paths[k], data, threshold, device, _EMBEDDINGS.get(keys[-1])))
     rows: dict[str, dict[str, Any]] = {}
     raw: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    done = (map_jobs(guarded, [(score_fold, *job) for job in jobs], workers) if keep_going
-            else ((r, None) for r in map_jobs(score_fold, jobs, workers)))
+    done = (executor.map(guarded, [(score_fold, *job) for job in jobs]) if keep_going
+            else ((r, None) for r in executor.map(score_fold, jobs)))
     for k, key, (result, reason) in zip(job_folds, keys, done):
         if result is None:
             failed.append(failure("fold", k, str(reason)))

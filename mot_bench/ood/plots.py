@@ -1,6 +1,6 @@
 """``mot-bench ood --plot DIR``: the PR curves of every fold and the ID/OOD confusion matrix (thesis figure 15).
 
-Drawn by the report's figure functions (:mod:`mot_bench.report.plots`), so ``mot-bench ood --plot`` and
+Drawn by the report's figure functions (:mod:`mot_bench.plotting`), so ``mot-bench ood --plot`` and
 ``mot-bench report`` show the same pictures.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from mot_bench.io import write_bytes_atomic
 
 def write_plots(out: dict[str, Any], folder: str | Path) -> list[Path]:
     """``ood_pr.png`` (one line per fold) and ``ood_confusion.png`` (summed over folds) into ``folder``."""
-    from mot_bench.report import plots
+    from mot_bench import plotting as plots
 
     folder = Path(folder)
     folds = out["folds"]

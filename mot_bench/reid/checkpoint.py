@@ -6,28 +6,26 @@ seed, thread count, schedule, the command line, library versions) and what they 
 The vMF mean directions are the buffer ``head.means`` of the state dict; a VOS model (config ``"vos": true``)
 also holds its uncertainty head under ``vos_head.*``.
 
-``resume.pt`` (written after every epoch during training) adds optimiser, scheduler and RNG states so an
-interrupted run continues to the same final weights. ``probe.json`` holds the embeddings of 8 fixed
+The folder's files and their readers are the training framework's (:mod:`mot_bench.training.checkpoint`;
+``resume.pt`` lets an interrupted run continue to the same final weights). ``probe.json`` holds the embeddings of 8 fixed
 procedural patches, so a later change of architecture or preprocessing that breaks the weights shows.
 
 Model construction from a config is :mod:`mot_bench.reid.build` (this module only reads and writes files and
-checks that they agree with the architecture). Every file is written atomically (``mot_bench.io``); every problem reading one is a one-line
-:class:`CheckpointError` naming the file.
+checks that they agree with the architecture).
 """
 from __future__ import annotations
 
-import io
-import json
-import platform
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
-from mot_bench import __version__
-from mot_bench.errors import ConfigError, MotBenchError
+from mot_bench.errors import MotBenchError
 from mot_bench.io import write_bytes_atomic, write_json_atomic
+from mot_bench.training.checkpoint import (
+    CONFIG, HISTORY, WEIGHTS, CheckpointError, read_format_config, resolve_checkpoint_dir, torch_bytes,
+    torch_load,
+)
 from mot_bench.reid.build import build_model
 from mot_bench.reid.losses import MODEL_KINDS
 from mot_bench.reid.models import ReidModel, embed_patches
@@ -36,47 +34,10 @@ from mot_bench.reid.toy import toy_patches
 
 FORMAT = "mot-bench-reid-checkpoint"
 FORMAT_VERSION = 1
-WEIGHTS = "model.pt"
-CONFIG = "config.json"
-HISTORY = "history.json"
-RESUME = "resume.pt"
 PROBE = "probe.json"
 VOS_PREFIX = "vos_head."  # state-dict keys of the VOS uncertainty head (mot_bench.reid.vos.VosHead)
 CHECKPOINT_KINDS = MODEL_KINDS + (SIMCLR_KIND,)
 PROBE_TOY = {"n_ids": 4, "per_id": 2, "n_cams": 2, "seed": 1234}  # mot_bench.reid.toy.toy_patches arguments
-
-
-class CheckpointError(MotBenchError):
-    """A checkpoint is missing, unreadable, of another kind or format version, or inconsistent."""
-
-
-def library_versions() -> dict[str, str]:
-    return {"mot_bench": __version__, "torch": torch.__version__, "numpy": np.__version__,
-            "python": platform.python_version()}
-
-
-def resolve_checkpoint_dir(path: str | Path) -> Path:
-    """A checkpoint is named by its folder or by its ``model.pt``/``config.json`` file."""
-    p = Path(path)
-    if p.is_file() and p.name in (WEIGHTS, CONFIG):
-        p = p.parent
-    if not p.is_dir():
-        raise CheckpointError(f"{p}: no such checkpoint folder (expected {WEIGHTS} and {CONFIG} in it)")
-    return p
-
-
-def read_format_config(path: Path, fmt: str, version: int, kind: str) -> dict[str, Any]:
-    """A checkpoint's ``config.json`` (any kind: re-ID encoder, detector) checked for its format and version."""
-    try:
-        config = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"{path}: unreadable checkpoint config ({type(exc).__name__}: {exc})") from None
-    if not isinstance(config, dict) or config.get("format") != fmt:
-        raise CheckpointError(f"{path}: not a mot-bench {kind} checkpoint config (format is not {fmt!r})")
-    if config.get("format_version") != version:
-        raise CheckpointError(
-            f"{path}: checkpoint format version {config.get('format_version')!r} is not the supported {version}")
-    return config
 
 
 def read_config(folder: Path) -> dict[str, Any]:
@@ -91,22 +52,6 @@ def read_config(folder: Path) -> dict[str, Any]:
     if config["model"] not in CHECKPOINT_KINDS:
         raise CheckpointError(f"{path}: model kind {config['model']!r} is not one of {', '.join(CHECKPOINT_KINDS)}")
     return config
-
-
-def torch_bytes(obj: Any) -> bytes:
-    buffer = io.BytesIO()
-    torch.save(obj, buffer)
-    return buffer.getvalue()
-
-
-def torch_load(path: Path) -> Any:
-    if not path.is_file():
-        raise CheckpointError(f"{path}: file is missing")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - torch raises RuntimeError, UnpicklingError, EOFError, ... on bad files
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(f"{path}: unreadable torch file ({type(exc).__name__}: {first[:200]})") from None
 
 
 def save_model(folder: str | Path, model: ReidModel, config: dict[str, Any]) -> None:
@@ -160,33 +105,17 @@ def write_probe(folder: str | Path, model: ReidModel) -> None:
     write_json_atomic(Path(folder) / PROBE, {"toy_patches": PROBE_TOY, "embeddings": probe_embeddings(model)})
 
 
-def save_training_state(folder: str | Path, state: dict[str, Any]) -> None:
-    write_bytes_atomic(Path(folder) / RESUME, torch_bytes(state))
+#: what a checkpoint's ``config["validation"]`` keeps of the last epoch's record
+VALIDATION_KEYS = ("mAP", "Rank-1", "Rank-20", "MeanDirection")
 
 
-def load_training_state(folder: str | Path) -> dict[str, Any]:
-    path = Path(folder) / RESUME
-    state = torch_load(path)
-    if not isinstance(state, dict) or state.get("format") != FORMAT or "epoch" not in state:
-        raise CheckpointError(f"{path}: not a mot-bench re-ID training state")
-    if state.get("format_version") != FORMAT_VERSION:
-        raise CheckpointError(f"{path}: training state format version {state.get('format_version')!r} is not {FORMAT_VERSION}")
-    return state
-
-
-def fold_checkpoints(root: str | Path) -> dict[int, Path] | None:
-    """A folder of per-fold checkpoints (``fold<K>/config.json`` children) as {K: folder}; None for anything else."""
-    root = Path(root)
-    if not root.is_dir() or (root / "config.json").is_file():
-        return None
-    found = {int(c.name[4:]): c for c in root.iterdir()
-             if c.is_dir() and c.name.startswith("fold") and c.name[4:].isdigit() and (c / "config.json").is_file()}
-    return found or None
-
-
-def select_folds(per_fold: dict[int, Path], folds: list[int], ref: str | Path) -> dict[int, Path]:
-    """``{K: folder}`` of ``folds`` from :func:`fold_checkpoints`; one error naming every fold ``ref`` lacks."""
-    missing = [k for k in folds if k not in per_fold]
-    if missing:
-        raise ConfigError(f"{ref}: no checkpoint for fold(s) {', '.join(map(str, missing))}")
-    return {k: per_fold[k] for k in folds}
+def finish_training(out_dir: Path, model: ReidModel, config: dict[str, Any], history: list[dict[str, Any]]) -> None:
+    """An encoder's final files (``finish`` of :func:`mot_bench.training.loop.fit`): the last epoch's validation and
+    the training time recorded in ``config``, then model, probe and history."""
+    if history:
+        last = history[-1]
+        config["validation"] = {k: last.get(k) for k in VALIDATION_KEYS if k in last}
+    config["train_seconds"] = float(sum(h["seconds"] for h in history))
+    save_model(out_dir, model, config)
+    write_probe(out_dir, model)
+    write_json_atomic(out_dir / HISTORY, history)

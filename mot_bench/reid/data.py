@@ -17,13 +17,13 @@ neither shows the person whose label the patch carries.
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from mot_bench.data.patches import PatchSet, extract_patches, load_patchset_npz, save_patchset_npz
+from mot_bench.data.cache import cache_root
 from mot_bench.data.sequence import Dataset, Sequence
 from mot_bench.data.splits import DEFAULT_PROTOCOL, ReidSplit, reid_split
 from mot_bench.errors import ConfigError, DatasetFormatError
@@ -47,14 +47,6 @@ class FoldPatches:
 
     def counts(self) -> dict[str, int]:
         return {"learning": len(self.learning), "gallery": len(self.gallery), "query": len(self.query)}
-
-
-def cache_root(dataset: Dataset) -> Path:
-    explicit = dataset.meta.get("cache_dir") or dataset.meta.get("cache_root")
-    if explicit:
-        return Path(explicit)
-    env = os.environ.get("MOT_BENCH_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "mot-bench"
 
 
 def dataset_fingerprint(dataset: Dataset, every: int, per_identity: int | None) -> str:

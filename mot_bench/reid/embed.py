@@ -17,16 +17,18 @@ from typing import Any
 import numpy as np
 import torch
 from mot_bench.errors import ConfigError
-from mot_bench.reid.checkpoint import CheckpointError, load_model
+from mot_bench.reid.checkpoint import load_model
+from mot_bench.training.checkpoint import CheckpointError
 from mot_bench.threads import ThreadPolicy
-from mot_bench.reid.models import EMBED_BATCH, ReidModel, embed_patches, patches_to_tensor, resolve_device
+from mot_bench.reid.models import EMBED_BATCH, ReidModel, embed_patches, patches_to_tensor
+from mot_bench.training.loop import resolve_device
 
 #: patches per network call of :meth:`ReidEncoder.embed`: a fixed split of every batch, so its results never depend
 #: on the thread count (torch's kernels split a batch's work by it); 8 was the fastest of 4-10 for 18 patches on 2
 #: threads and on 1 (measured: 18 patches in 23 ms on 2 threads, 39 ms on 1, against 29 / 46 ms as one batch)
 CHUNK = 8
 
-__all__ = ["CHUNK", "EMBED_BATCH", "ReidEncoder", "embed_patches", "load_encoder", "resolve_device"]  # models' two: re-exported
+__all__ = ["CHUNK", "EMBED_BATCH", "ReidEncoder", "embed_patches", "load_encoder"]
 DEFAULT_MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 DEFAULT_NAMES = ("vmf", "arcface", "vmf_vos")  # vmf_vos: vMF trained with VOS (thesis 6.1), has id_logit
 PROTOCOLS = ("reid", "ood")  # reid: models/<name>/fold<K>; ood: models/ood/<name>/fold<K> (one-dataset setting)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mot_bench.errors import ConfigError
+from mot_bench.parallel import Executor
 from mot_bench.partial import failure, guarded, mark
 
 if TYPE_CHECKING:
@@ -27,7 +28,7 @@ def _fold_dirs(ref: str) -> dict[int, Path] | None:
         root = DEFAULT_MODELS_DIR / ref
         if not root.is_dir():
             raise ConfigError(f"no committed {ref!r} checkpoints in {root}")
-    from mot_bench.reid.checkpoint import fold_checkpoints
+    from mot_bench.training.checkpoint import fold_checkpoints
 
     return fold_checkpoints(root)
 
@@ -45,7 +46,7 @@ def score_fold(dataset_spec: str, fold: int, checkpoint: Path, per_identity: int
     ``own_identities`` False (the model learnt other people: :mod:`mot_bench.data.fingerprint`): no
     mean-direction accuracy, which would compare queries with other people's identity directions.
     """
-    from mot_bench.executors import worker_dataset
+    from mot_bench.data.specs import worker_dataset
     from mot_bench.reid.data import DEFAULT_PER_IDENTITY, fold_patches
     from mot_bench.reid.embed import load_encoder
     from mot_bench.reid.evaluate import same_day_scores, score_embeddings
@@ -68,7 +69,8 @@ def score_fold(dataset_spec: str, fold: int, checkpoint: Path, per_identity: int
 def _check_models_fit(paths: dict[int, Path], dataset: "Dataset") -> dict[int, bool]:
     """Per fold: whether its model learnt this dataset's people; a warning for each one that did not."""
     from mot_bench.data.checks import warn
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir
+    from mot_bench.reid.checkpoint import read_config
+    from mot_bench.training.checkpoint import resolve_checkpoint_dir
     from mot_bench.data.fingerprint import model_mismatch
 
     own: dict[int, bool] = {}
@@ -82,19 +84,21 @@ def _check_models_fit(paths: dict[int, Path], dataset: "Dataset") -> dict[int, b
 
 
 def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | None = None,
-                   per_identity: int | None = None, device: str = "cpu", workers: int = 1,
+                   per_identity: int | None = None, device: str = "cpu", executor: Executor | None = None,
                    keep_going: bool = False) -> dict[str, Any]:
     """Score ``ref`` on the requested folds of a dataset (spec or loaded); the dict ``reid --json`` prints.
 
-    ``workers > 1`` scores folds in a local process pool; the numbers equal the sequential ones. A failing
+    ``executor`` scores folds as parallel jobs (a local pool or Ray); the numbers equal the sequential ones. A failing
     fold raises, or with ``keep_going`` is listed in ``failed`` (means over the others, ``partial`` true).
     """
     from mot_bench.data.specs import load_dataset
     from mot_bench.data.splits import fold_count
-    from mot_bench.executors import map_jobs, share_dataset
-    from mot_bench.reid.checkpoint import read_config, resolve_checkpoint_dir, select_folds
+    from mot_bench.data.specs import share_dataset
+    from mot_bench.reid.checkpoint import read_config
+    from mot_bench.training.checkpoint import resolve_checkpoint_dir, select_folds
     from mot_bench.reid.evaluate import METRIC_KEYS, summarise_folds
 
+    executor = executor or Executor()
     dataset = load_dataset(dataset_spec) if isinstance(dataset_spec, str) else dataset_spec
     count = fold_count("reid", dataset=dataset)
     per_fold = _fold_dirs(ref)
@@ -122,13 +126,13 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
     results: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
     if keep_going:
-        for k, (result, reason) in zip(folds, map_jobs(guarded, [(score_fold, *job) for job in jobs], workers)):
+        for k, (result, reason) in zip(folds, executor.map(guarded, [(score_fold, *job) for job in jobs])):
             if result is None:
                 failed.append(failure("fold", k, str(reason)))
             else:
                 results.append(result)
     else:
-        results = list(map_jobs(score_fold, jobs, workers))
+        results = list(executor.map(score_fold, jobs))
     summary = summarise_folds(results)
     out: dict[str, Any] = {"dataset": dataset.spec, "model": ref, "folds": [
         {key: value for key, value in r.items() if not key.startswith("_")} for r in results]}

@@ -206,16 +206,3 @@ def embed_patches(encoder: PatchEncoder, patches: np.ndarray, batch_size: int = 
         patches_to_tensor(arr)  # validates the shape of an empty batch too
         return torch.zeros(0, int(encoder.embedding_dim))
     return torch.cat(out)
-
-
-def resolve_device(device: str) -> torch.device:
-    """``cpu`` or ``cuda[:k]``, checked: a one-line error when CUDA is asked for and absent."""
-    try:
-        dev = torch.device(device)
-    except (RuntimeError, TypeError):
-        raise ConfigError(f"--device {device!r} is not a torch device (use cpu or cuda)") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"--device {device}: CUDA is not available in this torch build / machine")
-    if dev.type not in ("cpu", "cuda"):
-        raise ConfigError(f"--device {device!r}: only cpu and cuda are supported")
-    return dev

@@ -1,7 +1,7 @@
 """SimCLR training (Chen et al. 2020; thesis 2.6): a patch encoder learned from unlabelled patches by contrast.
 
 The model, the seeded two-view augmentation and the NT-Xent loss are :mod:`mot_bench.reid.simclr_model`
-(re-exported here); the epochs, determinism, files and resume are the shared loop of :mod:`mot_bench.reid.loop`,
+(re-exported here); the epochs, determinism, files and resume are the shared loop of :mod:`mot_bench.training.loop`,
 so a SimCLR run is seeded, checkpointed and resumed exactly as a vMF / ArcFace one. Each batch of N patches gives
 2N views (two draws of the augmentation from the epoch's generator, in that order).
 
@@ -15,20 +15,21 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 import torch
 
 from mot_bench.errors import ConfigError
-from mot_bench.reid.checkpoint import FORMAT, FORMAT_VERSION, library_versions
+from mot_bench.provenance import library_versions
+from mot_bench.reid.checkpoint import FORMAT, FORMAT_VERSION, finish_training
 from mot_bench.reid.defaults import BACKBONES, SIMCLR_COLOR_STRENGTH, SIMCLR_CROP_MIN_SCALE
 from mot_bench.reid.defaults import SIMCLR_SCHEDULE as DEFAULT_SCHEDULE
 from mot_bench.reid.defaults import SIMCLR_TEMPERATURE as DEFAULT_TEMPERATURE
 from mot_bench.reid.evaluate import evaluate_model, format_percent
-from mot_bench.reid.loop import Log, TrainResult, Training, epoch_generator, fit, stderr_log, train_epoch
+from mot_bench.training.loop import Log, TrainResult, Training, epoch_generator, fit, stderr_log, train_epoch
 from mot_bench.reid.models import patches_to_tensor
-from mot_bench.reid.schedule import embedding_check, fill_schedule, raise_first_failure, schedule_checks
+from mot_bench.training.schedule import Schedule, embedding_check, fill_schedule, raise_first_failure, schedule_checks
 from mot_bench.reid.simclr_model import (
     BLUR_P, BLUR_SIGMA_224, CROP_RATIO, FLIP_P, GREY_P, GREY_WEIGHTS, JITTER_P, KIND, NO_IDENTITIES, AugmentSettings,
     ProjectionHead, SimCLRModel, _color_jitter, _gaussian_blur, _jitter_op, _resized_crop_and_flip, nt_xent,
@@ -46,8 +47,11 @@ __all__ = [
 
 # ----------------------------------------------------------------------------------------------- training
 @dataclass
-class SimCLRSettings:
-    """Everything that decides the trained weights. ``None`` fields take ``DEFAULT_SCHEDULE``."""
+class SimCLRSettings(Schedule):
+    """Everything that decides the trained weights: the shared schedule (batch 128; ``None`` epochs and learning
+    rates take ``DEFAULT_SCHEDULE``) and SimCLR's own fields."""
+
+    SCHEDULE_DEFAULTS: ClassVar[Mapping[str, Any]] = {"batch_size": 128}
 
     backbone: str = "small"
     embedding_dim: int = 128
@@ -57,15 +61,6 @@ class SimCLRSettings:
     crop_min_scale: float = SIMCLR_CROP_MIN_SCALE
     color_strength: float = SIMCLR_COLOR_STRENGTH
     blur: bool = True
-    epochs: int | None = None
-    batch_size: int = 128
-    lr: float | None = None
-    lr_step: int | None = None
-    lr_gamma: float | None = None
-    weight_decay: float = 0.0
-    seed: int = 0
-    threads: int = 2
-    device: str = "cpu"
     model: str = KIND
 
     def resolved(self) -> "SimCLRSettings":
@@ -129,7 +124,8 @@ def train_simclr(
         return _run_epoch(training, s, epoch, x_all, validation, progress, log)
 
     return fit(out_dir, config, build, run_epoch, epochs=s.epochs, seed=s.seed, threads=s.threads, device=s.device,
-               resume=resume, resume_keys=RESUME_KEYS, defaults=asdict(SimCLRSettings()), log=log)
+               resume=resume, resume_keys=RESUME_KEYS, defaults=asdict(SimCLRSettings()), finish=finish_training,
+               log=log)
 
 
 def _run_epoch(training: Training, s: SimCLRSettings, epoch: int, x_all: np.ndarray,

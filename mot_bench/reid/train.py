@@ -9,7 +9,7 @@ With ``vos`` (vMF only; thesis algorithm 2, :mod:`mot_bench.reid.vos`) every ite
 batch's embeddings into per-identity queues and, after the warm-up, adds gamma x the novelty loss of virtual
 outliers sampled from the queues' Gaussians (eq. 16); the queues are part of ``resume.pt``.
 
-Determinism, epochs, files and resume are the loop shared with SimCLR (:mod:`mot_bench.reid.loop`):
+Determinism, epochs, files and resume are the loop shared with SimCLR (:mod:`mot_bench.training.loop`):
 ``torch.manual_seed(seed)`` before the model is built, deterministic algorithms on, a fixed thread count
 (recorded in the config; results may differ with another thread count), and one ``torch.Generator`` per epoch
 seeded from (seed, epoch) for shuffling and augmentation. ``resume.pt`` (after every epoch) holds weights,
@@ -28,7 +28,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 import torch
@@ -36,13 +36,14 @@ import torch
 from mot_bench.errors import ConfigError
 from mot_bench.reid import vos as vos_lib
 from mot_bench.reid.augment import augment_batch
-from mot_bench.reid.checkpoint import FORMAT, FORMAT_VERSION, library_versions
+from mot_bench.provenance import library_versions
+from mot_bench.reid.checkpoint import FORMAT, FORMAT_VERSION, finish_training
 from mot_bench.reid.defaults import BACKBONES, DEFAULT_SCHEDULES
 from mot_bench.reid.evaluate import PatchesLike, evaluate_model, format_percent
-from mot_bench.reid.loop import Log, TrainResult, Training, epoch_generator, fit, stderr_log, train_epoch
+from mot_bench.training.loop import Log, TrainResult, Training, epoch_generator, fit, stderr_log, train_epoch
 from mot_bench.reid.losses import MODEL_KINDS, estimate_mean_directions
 from mot_bench.reid.models import ReidModel, embed_patches, patches_to_tensor
-from mot_bench.reid.schedule import embedding_check, fill_schedule, raise_first_failure, schedule_checks
+from mot_bench.training.schedule import Schedule, embedding_check, fill_schedule, raise_first_failure, schedule_checks
 
 # Settings that must agree between an interrupted run and its --resume (epochs may grow).
 _RESUME_KEYS = ("model", "backbone", "embedding_dim", "kappa", "arcface_scale", "arcface_margin", "batch_size",
@@ -52,8 +53,11 @@ _RESUME_KEYS = ("model", "backbone", "embedding_dim", "kappa", "arcface_scale", 
 
 
 @dataclass
-class TrainSettings:
-    """Everything that decides the trained weights. ``None`` fields take the backbone's schedule."""
+class TrainSettings(Schedule):
+    """Everything that decides the trained weights: the shared schedule (batch 64; ``None`` epochs and learning rates
+    take the backbone's) and the encoder's own fields."""
+
+    SCHEDULE_DEFAULTS: ClassVar[Mapping[str, Any]] = {"batch_size": 64}
 
     model: str = "vmf"
     backbone: str = "small"
@@ -61,15 +65,6 @@ class TrainSettings:
     kappa: float = 15.0
     arcface_scale: float = 30.0
     arcface_margin: float = 0.5
-    epochs: int | None = None
-    batch_size: int = 64
-    lr: float | None = None
-    lr_step: int | None = None
-    lr_gamma: float | None = None
-    weight_decay: float = 0.0
-    seed: int = 0
-    threads: int = 2
-    device: str = "cpu"
     flip: bool = True
     jitter: float = 0.2
     # Virtual Outlier Synthesis (thesis 6.1, algorithm 2; mot_bench.reid.vos), vMF only.
@@ -165,8 +160,8 @@ def train_model(
         return _run_epoch(training, s, epoch, x_all, labels, validation, identities, progress, log)
 
     return fit(out_dir, config, build, run_epoch, epochs=s.epochs, seed=s.seed, threads=s.threads, device=s.device,
-               resume=resume, resume_keys=_RESUME_KEYS, defaults=asdict(TrainSettings()), first_epoch=first_epoch,
-               log=log)
+               resume=resume, resume_keys=_RESUME_KEYS, defaults=asdict(TrainSettings()), finish=finish_training,
+               first_epoch=first_epoch, log=log)
 
 
 def _param_groups(model: ReidModel, s: TrainSettings) -> Any:

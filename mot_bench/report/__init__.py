@@ -6,7 +6,7 @@ describe and write the page.
 
 What a run folder may hold
 --------------------------
-Written by ``mot-bench run`` (see ``mot_bench.protocol_run``):
+Written by ``mot-bench run`` (see :mod:`mot_bench.run`):
 
 - ``config.json`` (required): ``{"run": {"tracker", "tracker_params", "detector", "detector_params",
   "dataset", "protocol", "split", "folds", "seed", ...}, "code_version", "libraries"}``.

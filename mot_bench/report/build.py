@@ -16,7 +16,7 @@ from mot_bench.errors import ConfigError, MotBenchError
 from mot_bench.io import write_bytes_atomic, write_text_atomic
 from mot_bench.metrics import families
 from mot_bench.metrics.families import COUNT_KEYS, display_keys
-from mot_bench.report import plots
+from mot_bench import plotting as plots
 from mot_bench.report.document import Alert, Block, Details, Heading, Image, Table, Text
 from mot_bench.report.gif import DEFAULT_FRAMES, MAX_BYTES, TRAIL_FRAMES, OverlayGif, Panel, render_overlay_gif
 from mot_bench.report.runs import Run, comparability_warnings, load_runs, sequence_set_difference

@@ -12,9 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mot_bench.protocol import Cell
+from mot_bench.run.layout import CONFIG, METRICS, cell_records, result_path
 from mot_bench.errors import DatasetFormatError
 
-CONFIG, METRICS, REID, OOD = "config.json", "metrics.json", "reid.json", "ood.json"
+REID, OOD = "reid.json", "ood.json"
 #: run settings that must agree for numbers to be comparable (a difference is warned about in the report)
 COMPARED_SETTINGS = ("dataset", "protocol", "split", "folds", "metrics_version")
 
@@ -58,14 +60,13 @@ class Run:
     def played(self) -> list[str]:
         """Cell keys with a result file: scored cells in run order, then ok cells without metrics (no GT)."""
         keys = list(self.sequences)
-        for path in sorted((self.path / "cells").glob("*.json")):
+        for path in cell_records(self.path):
             try:
                 cell = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, json.JSONDecodeError):
                 continue  # a per-cell record is optional here; metrics.json is the authority
             if isinstance(cell, dict) and cell.get("status") == "ok" and isinstance(cell.get("sequence"), str):
-                fold = cell.get("fold")
-                keys.append(cell["sequence"] if fold is None else f"fold{fold}/{cell['sequence']}")
+                keys.append(Cell(cell.get("fold"), cell["sequence"]).key)
         return [k for k in dict.fromkeys(keys) if self.result_file(k).is_file()]
 
     def fold_values(self, key: str) -> list[float]:
@@ -75,7 +76,7 @@ class Run:
 
     def result_file(self, cell_key: str) -> Path:
         """MOTChallenge result file of a cell: ``DIR/fold<K>/<seq>.txt`` or ``DIR/<seq>.txt``."""
-        return self.path.joinpath(*cell_key.split("/")[:-1], cell_key.split("/")[-1] + ".txt")
+        return result_path(self.path, Cell.from_key(cell_key))
 
 
 def _is_number(value: Any) -> bool:

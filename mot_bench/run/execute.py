@@ -3,16 +3,8 @@
 Which module does what: :mod:`mot_bench.protocol` picks the splits, folds and cells; :mod:`mot_bench.run.spec`
 resolves a request once into a plan; this module runs a plan (output folder, resume, executor);
 :mod:`mot_bench.run.sequence` plays one sequence; :mod:`mot_bench.run.aggregate` and
-:mod:`mot_bench.run.table` combine and print the results.
-
-Output folder layout (every file written atomically, so an interrupted run never leaves half a file):
-
-    DIR/config.json                 what determines the numbers (tracker, params, detector, dataset, protocol,
-                                    seed, code and metrics versions) plus library versions
-    DIR/[foldK/]<seq>.txt           MOTChallenge result file per played cell (foldK/ only for protocol datasets)
-    DIR/cells/[foldK__]<seq>.json   per-cell status, failure reason and metrics
-    DIR/metrics.json                per-sequence, per-fold combined, and mean/std over folds; for trackers that
-                                    report identities also ReID-Acc, OOD-AUC-PR, UnknownAsKnown (open world)
+:mod:`mot_bench.run.table` combine and print the results. The folder's layout is :mod:`mot_bench.run.layout`'s;
+every file is written atomically, so an interrupted run never leaves half a file.
 
 A cell whose JSON exists with status "ok" under the same configuration is reused on a re-run (resume, said on
 stderr: "reused N finished cells") only while its key is unchanged (:mod:`mot_bench.run.provenance`: the tracker's
@@ -26,28 +18,29 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import platform
-import subprocess
 import sys
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
-from mot_bench import __version__
 from mot_bench.errors import ConfigError
-from mot_bench.executors import run_cells
+from mot_bench.data.sequence import Dataset
+from mot_bench.data.specs import share_dataset, worker_dataset
+from mot_bench.parallel import Executor
+from mot_bench.provenance import code_version, library_versions
 from mot_bench.io import write_json_atomic
 from mot_bench.protocol import Cell
 from mot_bench.run.aggregate import aggregate, combined_row, finite
-from mot_bench.run.progress import Progress, note
-from mot_bench.run.sequence import CellResult
+from mot_bench.run.layout import CONFIG, METRICS, cell_path, cell_records, overlay_path, result_path
+from mot_bench.progress import Progress, note
+from mot_bench.run.sequence import CellResult, RunSpec, run_cell
 from mot_bench.run.spec import RunPlan, RunRequest, plan_run
 
 __all__ = ["RunOutcome", "RunRequest", "cell_path", "code_version", "execute_plan", "execute_run", "library_versions",
-           "prepare_output", "result_path"]
+           "prepare_output", "result_path", "run_cells"]
 
 
 @dataclass
@@ -117,42 +110,28 @@ class RunOutcome:
         return out
 
 
-def code_version() -> str:
-    """Package version plus the git commit when run from a checkout (``0.1.0+g1234abc``)."""
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
-            text=True, timeout=5, check=False,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = ""
-    return f"{__version__}+g{commit}" if commit else __version__
+def run_cell_by_spec(dataset_spec: str, skip_bad: bool, cell: Cell, spec: RunSpec) -> CellResult:
+    """A worker's cell: the dataset rebuilt from its name (or inherited), the cell played."""
+    return run_cell(worker_dataset(dataset_spec, skip_bad), cell, spec)
 
 
-def library_versions() -> dict[str, str]:
-    from importlib import metadata
+def run_cells(dataset: Dataset, dataset_spec: str, skip_bad: bool, cells: list[Cell], spec: RunSpec,
+              executor: Executor | None = None, progress: Progress | None = None) -> Iterator[CellResult]:
+    """Yield the result of every cell, in the order given, advancing ``progress`` as cells play.
 
-    out = {"python": platform.python_version()}
-    for dist in ("numpy", "scipy", "gymnasium", "opencv-contrib-python-headless", "torch"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            pass
-    return out
-
-
-def result_path(output: Path, cell: Cell) -> Path:
-    return output / (f"fold{cell.fold}" if cell.fold is not None else "") / f"{cell.sequence}.txt"
-
-
-def overlay_path(output: Path, cell: Cell) -> Path:
-    """The overlay video of a cell played on a sequence without ground truth (what there is to look at)."""
-    return result_path(output, cell).with_suffix(".overlay.mp4")
-
-
-def cell_path(output: Path, cell: Cell) -> Path:
-    stem = cell.sequence if cell.fold is None else f"fold{cell.fold}__{cell.sequence}"
-    return output / "cells" / f"{stem}.json"
+    In this process a cell advances it frame by frame; from a worker (pool or Ray) its result advances it by
+    the cell's length. Which happens is decided here, where the cells run, so no frame is counted twice.
+    """
+    if executor is not None and executor.parallel:
+        share_dataset(dataset, dataset_spec, skip_bad)  # forked workers inherit it, no reload
+        results = executor.map(run_cell_by_spec, [(dataset_spec, skip_bad, cell, spec) for cell in cells])
+    else:
+        on_frame = progress.frame if progress is not None else None
+        results = (run_cell(dataset, cell, spec, on_frame=on_frame) for cell in cells)
+    for res in results:
+        if progress is not None:
+            progress.cell_done(dataset[res.cell.sequence].info.length)
+        yield res
 
 
 # --- the output folder --------------------------------------------------------------------------------
@@ -176,7 +155,7 @@ def _differences(old: dict[str, Any], new: dict[str, Any], order: list[str], lim
 
 def _clear_old_run(output: Path) -> None:
     """Remove the cells, result files and metrics of the run recorded in ``output`` (``--overwrite``)."""
-    for stale in sorted((output / "cells").glob("*.json")) if (output / "cells").is_dir() else []:
+    for stale in cell_records(output):
         try:
             summary = json.loads(stale.read_text())
             old = result_path(output, Cell(summary.get("fold"), str(summary.get("sequence"))))
@@ -185,7 +164,7 @@ def _clear_old_run(output: Path) -> None:
         except (OSError, ValueError, TypeError):
             pass
         stale.unlink()
-    (output / "metrics.json").unlink(missing_ok=True)
+    (output / METRICS).unlink(missing_ok=True)
 
 
 def prepare_output(output: Path, config: dict[str, Any], overwrite: bool = False) -> bool:
@@ -193,8 +172,8 @@ def prepare_output(output: Path, config: dict[str, Any], overwrite: bool = False
 
     Returns True for a folder of the same configuration (resume), False for a new or cleared one.
     """
-    old_config = output / "config.json"
-    has_cells = (output / "cells").is_dir() and any((output / "cells").glob("*.json"))
+    old_config = output / CONFIG
+    has_cells = bool(cell_records(output))
     if not old_config.is_file():
         if has_cells and not overwrite:
             raise ConfigError(f"--output {output}: holds cells/ but no config.json (not a finished mot-bench run "
@@ -236,7 +215,7 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
     keys = {cell.key: plan.keys.key(cell) for cell in plan.cells}
     provenance = plan.keys.run_record()
     reusable = prepare_output(output, config, overwrite=request.overwrite)
-    write_json_atomic(output / "config.json", {
+    write_json_atomic(output / CONFIG, {
         "run": config, "code_version": code_version(), "libraries": library_versions(), "provenance": provenance,
         "command": sys.argv if sys.argv and "mot-bench" in Path(sys.argv[0]).name else None,
     })
@@ -277,8 +256,8 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
     bar = Progress(sum(dataset[c.sequence].info.length for c in pending), len(pending), plan.spec.tracker_plugin.name,
                    enabled=progress)
     try:
-        for res in run_cells(dataset, request.dataset, request.skip_bad, pending, plan.spec, request.executor,
-                             request.workers, request.address, progress=bar):
+        for res in run_cells(dataset, request.dataset, request.skip_bad, pending, plan.spec,
+                             Executor(request.executor, request.workers, request.address), progress=bar):
             finish(res)
     except BaseException:
         bar.close(final_line=False)  # the error is the one line to read
@@ -293,7 +272,7 @@ def execute_plan(plan: RunPlan, progress: bool = True) -> RunOutcome:
     metrics = aggregate(ordered)
     metrics["metrics_version"] = METRICS_VERSION
     metrics["provenance"] = {**provenance, "inputs": {c.key: keys[c.key]["inputs"] for c in plan.cells}}
-    write_json_atomic(output / "metrics.json", finite(metrics))
+    write_json_atomic(output / METRICS, finite(metrics))
     return RunOutcome(output, config, ordered, metrics, reused, provenance, list(plan.warnings))
 
 

@@ -8,12 +8,14 @@ per-cell ones on demand; the plug-in instances it reads model files from are bui
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mot_bench.data.sequence import Dataset
 from mot_bench.protocol import Cell
 from mot_bench.provenance import code_digest, files_digest, instance_files, mot_bench_digest
-from mot_bench.run.sequence import RunSpec
+
+if TYPE_CHECKING:
+    from mot_bench.run.spec import RunSpec
 
 
 @dataclass

@@ -11,16 +11,16 @@ import threading
 import time
 import traceback
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Iterator
 
 from mot_bench.data.sequence import Dataset, Tracks
-from mot_bench.envs.actions import update_to_action
-from mot_bench.errors import ActionError, ConfigError, MotBenchError, PluginError
-from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
+from mot_bench.data.actions import update_to_action
+from mot_bench.errors import ActionError, MotBenchError
 from mot_bench.protocol import Cell
 from mot_bench.run.models import open_world_applies
-from mot_bench.tracker import TrackerAdapter, TrackUpdate, detector_mismatch, missing_detector_methods
+from mot_bench.run.spec import RunSpec
+from mot_bench.tracker import TrackerAdapter, TrackUpdate
 
 
 class TrackerTimeout(Exception):
@@ -88,59 +88,6 @@ class TrackerAgent:
 
 
 @dataclass
-class RunSpec:
-    """Everything that determines a cell's numbers: the tracker and detector, resolved once, the seed, the budget.
-
-    ``tracker`` / ``detector`` are names (with ``*_params`` as ``NAME=VALUE`` strings) or already resolved
-    :class:`~mot_bench.plugins.ResolvedPlugin` objects; either way they are resolved here, once, and the
-    typed parameters travel with the spec to every cell (and worker). A run's config.json is derived from
-    :meth:`config`.
-    """
-
-    tracker: str | ResolvedPlugin
-    tracker_params: list[str] = field(default_factory=list)
-    detector: str | ResolvedPlugin = "oracle"
-    detector_params: list[str] = field(default_factory=list)
-    seed: int = 0
-    frame_budget: float | None = None
-    tracker_plugin: ResolvedPlugin = field(init=False, repr=False)
-    detector_plugin: ResolvedPlugin = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        self.tracker_plugin = (self.tracker if isinstance(self.tracker, ResolvedPlugin)
-                               else resolve_plugin("trackers", self.tracker, self.tracker_params))
-        self.detector_plugin = (self.detector if isinstance(self.detector, ResolvedPlugin)
-                                else resolve_plugin("detectors", self.detector, self.detector_params))
-        self.tracker, self.detector = self.tracker_plugin.name, self.detector_plugin.name
-        check_detector_fits(self.tracker_plugin, self.detector_plugin)
-
-    @property
-    def fold_aware(self) -> bool:
-        """The tracker or the detector takes the cell's fold (one model per fold, e.g. the vMF encoder or the learned
-        detector); otherwise a video scores alike in every fold, and a run plays it once."""
-        return _takes_cell_fold(self.tracker_plugin) or _takes_cell_fold(self.detector_plugin)
-
-    def tracker_overrides(self, cell: Cell) -> dict[str, Any]:
-        """``fold=cell.fold`` for a fold-aware tracker whose fold the user did not set; else nothing."""
-        return {"fold": cell.fold} if cell.fold is not None and _takes_cell_fold(self.tracker_plugin) else {}
-
-    def detector_overrides(self, cell: Cell) -> dict[str, Any]:
-        """The same for the detector (a learned detector's per-fold checkpoint)."""
-        return {"fold": cell.fold} if cell.fold is not None and _takes_cell_fold(self.detector_plugin) else {}
-
-    def config(self) -> dict[str, Any]:
-        """The spec's part of a run's config.json (every parameter with its effective value)."""
-        return {
-            "tracker": self.tracker,
-            "tracker_params": self.tracker_plugin.effective,
-            "detector": self.detector,
-            "detector_params": self.detector_plugin.effective,
-            "seed": self.seed,
-            "frame_budget": self.frame_budget,
-        }
-
-
-@dataclass
 class CellResult:
     cell: Cell
     status: str  # "ok" | "failed"
@@ -174,37 +121,6 @@ class CellResult:
                    int(summary.get("frames", 0)), float(summary.get("seconds", 0.0)),
                    float(speed.get("tracker_seconds", 0.0)), float(speed.get("detector_seconds", 0.0)),
                    int(speed.get("boxes", 0)))
-
-
-def check_detector_fits(tracker: ResolvedPlugin, detector: ResolvedPlugin) -> None:
-    """Refuse, in one line and before anything is built or written, a tracker that calls a detector capability
-    (``detector_methods``, e.g. ``regress``) that the run's detector class lacks; the line also names the
-    registered detectors that have it (found by what they have, never by name)."""
-    missing = missing_detector_methods(tracker.cls, detector.cls)
-    if not missing:
-        return
-    fitting = []
-    for name, plugin in available("detectors").items():
-        try:
-            cls = plugin.load()
-        except PluginError:  # a broken detector plug-in is no candidate; it is reported when asked for
-            continue
-        if not missing_detector_methods(tracker.cls, cls):
-            fitting.append(name)
-    raise ConfigError(detector_mismatch(tracker.name, detector.name, missing, fitting))
-
-
-def _takes_cell_fold(plugin: ResolvedPlugin) -> bool:
-    return plugin.fold_aware and not plugin.fold_given
-
-
-def is_fold_aware(name: str, kind: str = "trackers") -> bool:
-    """Trackers (and detectors, ``kind="detectors"``) whose constructor takes ``fold`` (e.g. one trained model per
-    fold) get the cell's fold.
-
-    Every other plug-in's output on a video is the same in every fold, so a run plays each video once.
-    """
-    return resolve_plugin(kind, name).fold_aware
 
 
 def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) -> CellResult:

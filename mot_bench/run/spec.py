@@ -9,21 +9,104 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from mot_bench.data.checks import warn
 from mot_bench.data.sequence import Dataset
-from mot_bench.errors import ConfigError
-from mot_bench.plugins import resolve_plugin
+from mot_bench.data.formats import dataset_traits
+from mot_bench.errors import ConfigError, PluginError
+from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
+from mot_bench.tracker import detector_mismatch, missing_detector_methods
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, Selection, cells, has_protocol, select
-from mot_bench.run.progress import note
+from mot_bench.progress import note
 from mot_bench.run.models import model_warnings
 from mot_bench.run.provenance import RunKeys
-from mot_bench.run.sequence import RunSpec, check_detector_fits
 
-# dataset kinds whose format has no detection files: the oracle (ground truth through the seeded detector
-# model) is their default detection source; a MOTChallenge folder must ship det/det.txt or ask for the oracle
-FORMATS_WITHOUT_DETECTION_FILES = ("synthetic", "pdestre", "visdrone")
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that determines a cell's numbers: the tracker and detector, each resolved once with typed
+    parameters (:class:`~mot_bench.plugins.ResolvedPlugin`), the seed and the per-frame budget. It travels to every
+    cell (and worker); a run's config.json is derived from :meth:`config`. :meth:`of` builds one from names."""
+
+    tracker_plugin: ResolvedPlugin
+    detector_plugin: ResolvedPlugin
+    seed: int = 0
+    frame_budget: float | None = None
+
+    def __post_init__(self) -> None:
+        check_detector_fits(self.tracker_plugin, self.detector_plugin)
+
+    @classmethod
+    def of(cls, tracker: str, tracker_params: list[str] | Mapping[str, Any] | None = None, detector: str = "oracle",
+           detector_params: list[str] | Mapping[str, Any] | None = None, seed: int = 0,
+           frame_budget: float | None = None) -> "RunSpec":
+        """A spec from plug-in names and their parameters (``NAME=VALUE`` strings or typed values)."""
+        return cls(resolve_plugin("trackers", tracker, tracker_params), resolve_plugin("detectors", detector, detector_params),
+                   seed, frame_budget)
+
+    @property
+    def tracker(self) -> str:
+        return self.tracker_plugin.name
+
+    @property
+    def detector(self) -> str:
+        return self.detector_plugin.name
+
+    @property
+    def fold_aware(self) -> bool:
+        """The tracker or the detector takes the cell's fold (one model per fold, e.g. the vMF encoder or the learned
+        detector); otherwise a video scores alike in every fold, and a run plays it once."""
+        return _takes_cell_fold(self.tracker_plugin) or _takes_cell_fold(self.detector_plugin)
+
+    def tracker_overrides(self, cell: Cell) -> dict[str, Any]:
+        """``fold=cell.fold`` for a fold-aware tracker whose fold the user did not set; else nothing."""
+        return {"fold": cell.fold} if cell.fold is not None and _takes_cell_fold(self.tracker_plugin) else {}
+
+    def detector_overrides(self, cell: Cell) -> dict[str, Any]:
+        """The same for the detector (a learned detector's per-fold checkpoint)."""
+        return {"fold": cell.fold} if cell.fold is not None and _takes_cell_fold(self.detector_plugin) else {}
+
+    def config(self) -> dict[str, Any]:
+        """The spec's part of a run's config.json (every parameter with its effective value)."""
+        return {
+            "tracker": self.tracker,
+            "tracker_params": self.tracker_plugin.effective,
+            "detector": self.detector,
+            "detector_params": self.detector_plugin.effective,
+            "seed": self.seed,
+            "frame_budget": self.frame_budget,
+        }
+
+
+def check_detector_fits(tracker: ResolvedPlugin, detector: ResolvedPlugin) -> None:
+    """Refuse, in one line and before anything is built or written, a tracker that calls a detector capability
+    (``detector_methods``, e.g. ``regress``) that the run's detector class lacks; the line also names the
+    registered detectors that have it (found by what they have, never by name)."""
+    missing = missing_detector_methods(tracker.cls, detector.cls)
+    if not missing:
+        return
+    fitting = []
+    for name, plugin in available("detectors").items():
+        try:
+            cls = plugin.load()
+        except PluginError:  # a broken detector plug-in is no candidate; it is reported when asked for
+            continue
+        if not missing_detector_methods(tracker.cls, cls):
+            fitting.append(name)
+    raise ConfigError(detector_mismatch(tracker.name, detector.name, missing, fitting))
+
+
+def _takes_cell_fold(plugin: ResolvedPlugin) -> bool:
+    return plugin.fold_aware and not plugin.fold_given
+
+
+def is_fold_aware(name: str, kind: str = "trackers") -> bool:
+    """Trackers (and detectors, ``kind="detectors"``) whose constructor takes ``fold`` (e.g. one trained model per
+    fold) get the cell's fold.
+
+    Every other plug-in's output on a video is the same in every fold, so a run plays each video once.
+    """
+    return resolve_plugin(kind, name).fold_aware
 
 
 @dataclass
@@ -31,9 +114,9 @@ class RunRequest:
     """What the user asked for, as given on the command line (or by :mod:`mot_bench.leaderboard`)."""
 
     tracker: str
-    tracker_params: list[str] = field(default_factory=list)
+    tracker_params: list[str] | Mapping[str, Any] = field(default_factory=list)  # NAME=VALUE strings, or values
     detector: str | None = None
-    detector_params: list[str] = field(default_factory=list)
+    detector_params: list[str] | Mapping[str, Any] = field(default_factory=list)
     dataset: str = "synthetic"
     split: str | None = None  # None: the protocol's default (test), or every sequence of data without folds
     fold: str | int | None = None
@@ -86,17 +169,18 @@ class RunPlan:
 
 
 def default_detector(dataset: Dataset) -> str:
-    """``file`` when every sequence has its detection file; ``oracle`` for formats without such files.
+    """``file`` when every sequence has its detection file; ``oracle`` for formats without such files (the ground
+    truth through the seeded detector model; ``DatasetTraits.detection_files`` false).
 
     Anything else is refused in one line: a MOTChallenge folder without det/det.txt (or with it for only some
     sequences) would otherwise be tracked on boxes made from its own ground truth.
     """
-    if dataset.kind == "video":
-        raise ConfigError("a video: dataset has no ground truth for the oracle; choose a detector, e.g. --detector hog")
+    if not dataset_traits(dataset).ground_truth:
+        raise ConfigError(f"{dataset.spec} has no ground truth for the oracle; choose a detector, e.g. --detector hog")
     lacking = [seq.name for seq in dataset if seq.detections is None]
     if not lacking:
         return "file"
-    if dataset.kind in FORMATS_WITHOUT_DETECTION_FILES and len(lacking) == len(dataset):
+    if not dataset_traits(dataset).detection_files and len(lacking) == len(dataset):
         return "oracle"
     shown = ", ".join(lacking[:5]) + (f" and {len(lacking) - 5} more" if len(lacking) > 5 else "")
     raise ConfigError(f"--detector: {len(lacking)} of {len(dataset)} sequence(s) have no detection file "
@@ -125,20 +209,6 @@ def default_output(tracker: str) -> Path:
     return Path("runs") / tracker.replace(":", "_").replace("/", "_")
 
 
-def note_synthetic_build(dataset_spec: str) -> None:
-    """Say on stderr, before it starts, that loading the embedded benchmark first builds it (minutes, once)."""
-    from mot_bench.data.specs import parse_spec
-
-    kind, variant = parse_spec(dataset_spec)
-    if kind != "synthetic":
-        return
-    from mot_bench.data.synthetic.dataset import default_cache_dir, is_built
-
-    if not is_built(variant):
-        note(f"building the embedded benchmark synthetic:{variant} into {default_cache_dir()} "
-             "(first use only; the default benchmark takes minutes)")
-
-
 def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
     """Load the dataset and resolve the plug-ins and cells of ``request``, once."""
     from mot_bench.data.specs import load_dataset
@@ -148,11 +218,15 @@ def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
     if given is not None:
         check_detector_fits(tracker, given)  # e.g. a re-localising tracker with --detector file: before any data
     if progress:
-        note_synthetic_build(request.dataset)
+        from mot_bench.data.specs import build_pending
+
+        pending = build_pending(request.dataset)
+        if pending is not None:
+            note(pending)
     dataset = load_dataset(request.dataset, skip_bad=request.skip_bad)
     selection = select(dataset, request.split, request.fold)  # the one split/fold rule (mot_bench.protocol)
     detector = given or resolve_plugin("detectors", default_detector(dataset), request.detector_params)
-    spec = RunSpec(tracker, detector=detector, seed=request.seed, frame_budget=request.frame_budget)
+    spec = RunSpec(tracker, detector, seed=request.seed, frame_budget=request.frame_budget)
     todo = cells(dataset, selection.split, selection.folds, request.protocol)
     # a per-fold model (a learned detector's or tracker's checkpoint) must exist for every fold before anything is
     # written: a missing one is a one-line error, not an output folder with a config and no results. The files

@@ -12,16 +12,12 @@ import tempfile
 from pathlib import Path
 
 from mot_bench.data.pdestre import load_pdestre
+from mot_bench.data.cache import default_cache_dir
 from mot_bench.data.sequence import Dataset, IdentityMeta, SequenceInfo
 from mot_bench.data.synthetic import config as C
 from mot_bench.data.synthetic.build import build_variant, read_manifest
 from mot_bench.data.synthetic.render import SyntheticFrames
 from mot_bench.errors import ConfigError, DatasetFormatError
-
-
-def default_cache_dir() -> Path:
-    env = os.environ.get("MOT_BENCH_CACHE")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "mot-bench"
 
 
 def variant_dir(variant: str, seed: int, cache_dir: str | Path | None = None) -> Path:

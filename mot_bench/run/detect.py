@@ -1,0 +1,122 @@
+"""``mot-bench detect``'s engine: run any detection source over a protocol split and score it.
+
+Per fold: the detector is built once (a fold-aware detector such as ``centernet`` gets the fold, as in
+``mot-bench run``), reset per sequence with the seed ``mot-bench run --seed`` gives it
+(:func:`mot_bench.protocol.episode_seed`), asked for every frame; its boxes are scored over
+all the fold's sequences together (:func:`mot_bench.metrics.detection.detection_scores`) and the fold's scores
+are averaged (mean and sample std over folds). ``fps`` counts the ``detect()`` calls only (decoding or
+rendering the frames is not the detector's time). Detections are written as MOTChallenge ``det.txt`` files,
+``DIR/[fold<K>/]<sequence>.txt``, which ``--detector file --detector-param path=DIR/fold<K>`` replays.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from mot_bench import plugins
+from mot_bench.data.sequence import Dataset, Detections
+from mot_bench.metrics.detection import concat_sequences, detection_scores
+from mot_bench.errors import ConfigError
+from mot_bench.protocol import check_file_name, episode_seed, select_sequences
+
+SUMMARY_KEYS = ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible", "Precision", "Recall", "fps",
+                "boxes_per_frame")
+
+
+@dataclass
+class FoldDetections:
+    fold: int | None
+    detections: dict[str, Detections]
+    frames: int
+    seconds: float
+    scores: dict[str, Any] = field(default_factory=dict)
+
+
+def build_detector(detector: str, params: list[str], fold: int | None) -> Any:
+    """The detector of ``fold``: a fold-aware one (a ``fold`` parameter, e.g. ``centernet``) gets the fold unless
+    the parameters set it, as in ``mot-bench run``."""
+    plugin = plugins.resolve_plugin("detectors", detector, params)
+    takes_fold = fold is not None and plugin.fold_aware and not plugin.fold_given
+    return plugin.build(**({"fold": fold} if takes_fold else {}))
+
+
+def run_detector(dataset: Dataset, det: Any, name: str, fold: int | None, split: str, seed: int = 0,
+                 on_frame: Callable[[], None] | None = None,
+                 on_sequence: Callable[[int], None] | None = None) -> FoldDetections:
+    """Detections of every frame of the ``split`` sequences of ``fold`` by ``det`` (called ``name`` in errors),
+    and the detector's own time; ``on_frame()`` after each frame, ``on_sequence(length)`` after each sequence."""
+    pixels = bool(getattr(det, "needs_frames", False))
+    out: dict[str, Detections] = {}
+    frames, seconds = 0, 0.0
+    for seq_name in select_sequences(dataset, split, fold):
+        check_file_name(seq_name, f"sequence name in {dataset.spec}")  # it becomes a det file name
+        seq = dataset[seq_name]
+        if pixels and not seq.has_frames:
+            raise ConfigError(f"detector {name!r} needs frames and sequence {seq_name!r} has none")
+        det.reset(seq, episode_seed(seed))  # as mot-bench run seeds it, so the files replay to run's numbers
+        rows, boxes, scores = [], [], []
+        for k in range(1, seq.info.length + 1):
+            image = seq.frame(k) if pixels else None
+            t0 = time.perf_counter()
+            d = np.asarray(det.detect(k, image), dtype=np.float64).reshape(-1, 5)
+            seconds += time.perf_counter() - t0
+            frames += 1
+            rows.append(np.full(len(d), k))
+            boxes.append(d[:, :4])
+            scores.append(d[:, 4])
+            if on_frame is not None:
+                on_frame()
+        out[seq_name] = Detections(np.concatenate(rows) if rows else np.zeros(0),
+                               np.concatenate(boxes) if boxes else np.zeros((0, 4)),
+                               np.concatenate(scores) if scores else np.zeros(0))
+        if on_sequence is not None:
+            on_sequence(seq.info.length)
+    return FoldDetections(fold, out, frames, seconds)
+
+
+def score_fold(dataset: Dataset, result: FoldDetections) -> dict[str, Any]:
+    """Detection scores of one fold over all its sequences together, plus ``fps``."""
+    parts = []
+    for name, det in result.detections.items():
+        gt = dataset[name].gt
+        if gt is None:
+            raise ConfigError(f"sequence {name!r} has no ground truth to score detections against")
+        parts.append((gt, det))
+    gt, det = concat_sequences(parts)
+    scores = detection_scores(gt, det)
+    scores["fps"] = result.frames / result.seconds if result.seconds > 0 else None
+    scores["frames"] = result.frames
+    scores["boxes_per_frame"] = sum(len(d) for d in result.detections.values()) / result.frames if result.frames else None
+    return scores
+
+
+def summarise(folds: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Mean (and sample std with two or more folds) of every summary key over folds; None where a fold lacks it."""
+    out: dict[str, Any] = {}
+    for key in SUMMARY_KEYS:
+        found = [f.get(key) for f in folds.values()]
+        if any(v is None for v in found) or not found:
+            out[key] = None
+            continue
+        values = [float(v) for v in found if v is not None]
+        out[key] = float(np.mean(values))
+        if len(values) > 1:
+            out[f"{key}_std"] = float(np.std(values, ddof=1))
+    return out
+
+
+def write_detections(folder: Path, result: FoldDetections) -> list[Path]:
+    from mot_bench.data.mot import write_mot_detections
+
+    base = folder if result.fold is None else folder / f"fold{result.fold}"
+    base.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, det in result.detections.items():
+        path = base / f"{name}.txt"
+        write_mot_detections(path, det)
+        paths.append(path)
+    return paths
