@@ -28,12 +28,6 @@ def as_detections(detections: np.ndarray | None) -> np.ndarray:
     return dets[np.isfinite(dets).all(axis=1) & (dets[:, 2] > 0) & (dets[:, 3] > 0)]
 
 
-def valid_box_mask(boxes: np.ndarray) -> np.ndarray:
-    """Rows of ``(M, 4) x y w h`` that may be output: all finite with positive width and height."""
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    return np.isfinite(boxes).all(axis=1) & (boxes[:, 2] > 0) & (boxes[:, 3] > 0)
-
-
 def revision_rows(frames: np.ndarray, track_id: int, boxes: np.ndarray, keep: int) -> np.ndarray:
     """``(K, 7) frame id x y w h keep`` rows for one track (keep 1 sets a box, 0 deletes it)."""
     frames = np.asarray(frames, dtype=np.float64).reshape(-1)

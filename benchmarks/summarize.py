@@ -37,6 +37,10 @@ GAP_NOTES = {
                  "that the output stays bit-identical), stacking the per-track states for it, and the reference's "
                  "tracked/lost/removed list bookkeeping (kept: the output depends on it) are most of our time",
     "vmf_threads": "the default re-measures the free cores only at each sequence's first embedding and every 10 s",
+    "parallel": "the update's sequential parts: the dataset load, planning each method's run and scoring what "
+                "comes back, and each pool's start-up",
+    "ray": "Ray's own start-up (a few seconds) and its task dispatch, against a forked pool that inherits the loaded "
+           "dataset",
     "detect_threads": "a second thread speeds the network up on an idle machine, and the default keeps one: a count "
                       "that followed the machine's load would move boxes (the network's float results differ in the "
                       "last bits between counts); threads=2 or threads=0 (adaptive) are there to ask for",
@@ -119,6 +123,7 @@ def targets(data: dict) -> list[str]:
                    for cond in ("loaded", "idle")]
     detect_threads = [(cond, _extra(data, f"test_detector_default_threads[{cond}]").get("default_over_best"))
                       for cond in ("loaded", "idle")]
+    parallel = _extra(data, "bench_parallel.py::test_leaderboard_update_on_workers_and_ray")
     cli = _extra(data, "bench_cli.py::test_cli_startup").get("version_over_import_numpy")
     whole_eval = _extra(data, "bench_cli.py::test_eval_whole_process")
     evals = [(ref, whole_eval.get(f"{ref}_over_mot_bench_eval")) for ref in ("trackeval", "motmetrics")]
@@ -164,6 +169,10 @@ def targets(data: dict) -> list[str]:
                 lambda v: v <= 1.5, "vmf_threads"),
         _target("vMF default threads: time / best fixed count's, nothing started beside it", vmf_threads[1:],
                 "<= 1.2", lambda v: v <= 1.2, "vmf_threads"),
+        _target("`leaderboard --update` of the tracking task (IOU, V-IOU, SORT, ByteTrack, 10 folds): 2 workers over 1",
+                [("", parallel.get("speedup_2_over_1"))], ">= 1.8", lambda v: v >= 1.8, "parallel"),
+        _target("the same on a local Ray of 2 CPUs (its start-up included) / a local pool of 2 workers",
+                [("", parallel.get("ray_over_pool"))], "<= 1.10", lambda v: v <= 1.10, "ray"),
         _target("learned detector default threads (1, fixed): time / best fixed count's, beside a CPU hog",
                 detect_threads[:1], "<= 1.5", lambda v: v <= 1.5, "detect_threads"),
         _target("learned detector default threads (1, fixed): time / best fixed count's, nothing started beside it",

@@ -96,16 +96,6 @@ def ioa_matrix(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
-def xywh_to_xyxy(boxes: np.ndarray) -> np.ndarray:
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    return np.column_stack([boxes[:, 0], boxes[:, 1], boxes[:, 0] + boxes[:, 2], boxes[:, 1] + boxes[:, 3]])
-
-
-def xyxy_to_xywh(boxes: np.ndarray) -> np.ndarray:
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    return np.column_stack([boxes[:, 0], boxes[:, 1], boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]])
-
-
 def centre_distances(a_xywh: np.ndarray, b_xywh: np.ndarray) -> np.ndarray:
     """(N, M) Euclidean distances between the box centres of a and b, in pixels."""
     a = np.asarray(a_xywh, dtype=np.float64).reshape(-1, 4)

@@ -12,10 +12,14 @@ same inputs give the same result, and whatever it writes it writes atomically. A
 fault: it reaches the caller as the sequential loop would raise it. Ctrl-C stops the jobs not yet started.
 
 Ray (``pip install 'mot-bench[ray]'``): without ``address`` a local Ray of ``workers`` CPUs is started for the call
-and stopped after it, its services bound to the loopback address (127.0.0.1) and its dashboard off, so nothing
-outside this machine can reach it (Ray has no authentication: anyone reaching a cluster's ports can run code
-there). With ``address`` (``HOST:PORT``, ``ray://HOST:10001`` or ``auto``) the jobs run on that cluster, each asking
-for ``cpus`` CPUs and ``gpus`` GPUs (a ``--device cuda`` training asks for one).
+and stopped after it, with node address 127.0.0.1 and no dashboard. Ray has no authentication (anyone reaching a
+cluster's ports can run code there), and Ray 2.x binds its services to every interface whatever the node address,
+so a command started with ``--executor ray`` and no ``--address`` runs in a private network namespace that has only
+the loopback interface (:func:`private_network_command`: ``unshare --net`` on Linux): nothing outside the machine
+can reach the local Ray. Where no namespace can be made, the command says so in one line and goes on.
+
+With ``address`` (``HOST:PORT``, ``ray://HOST:10001`` or ``auto``) the jobs run on that cluster, each asking for
+``cpus`` CPUs and ``gpus`` GPUs (a ``--device cuda`` training asks for one).
 """
 from __future__ import annotations
 
@@ -139,8 +143,8 @@ def ray_map(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1, addre
         options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
         if address:
             options["address"] = address
-        else:  # our own Ray: this machine only, nothing listening beyond the loopback address
-            options.update(num_cpus=max(int(workers), 1) * max(int(cpus), 1), _node_ip_address=LOOPBACK)
+        else:  # our own Ray ("local": never a cluster found in the environment), advertised on the loopback address
+            options.update(address="local", num_cpus=max(int(workers), 1) * max(int(cpus), 1), _node_ip_address=LOOPBACK)
         try:
             ray.init(**options)
         except (ConnectionError, ValueError, RuntimeError) as exc:
@@ -165,3 +169,29 @@ def _with_threads(fn: Callable[..., T], cpus: int, *job: Any) -> T:
     """A Ray task: ``fn(*job)`` with torch / OpenMP threads set to the task's CPUs (as a pool's initializer does)."""
     _limit_threads(max(1, int(cpus)))
     return fn(*job)
+
+
+#: set in the environment of a command re-run in its private network namespace (so it does not re-run again)
+PRIVATE_NETWORK_ENV = "MOT_BENCH_PRIVATE_NETWORK"
+
+
+def private_network_command(argv: Sequence[str]) -> list[str] | None:
+    """The command line that runs ``mot-bench argv`` again in a private network namespace holding only the loopback
+    interface (an unprivileged ``unshare --net --map-root-user``, loopback brought up), or None where that cannot
+    be made here (not Linux, no ``unshare`` / ``ip``, user namespaces disabled) or this already is such a run."""
+    import shutil
+    import subprocess
+
+    if os.environ.get(PRIVATE_NETWORK_ENV) or not sys.platform.startswith("linux"):
+        return None
+    unshare, ip = shutil.which("unshare"), shutil.which("ip")
+    if unshare is None or ip is None:
+        return None
+    base = [unshare, "--net", "--map-root-user", "--"]
+    try:
+        probe = subprocess.run([*base, ip, "link", "set", "lo", "up"], capture_output=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if probe.returncode != 0:
+        return None
+    return [*base, "sh", "-c", f'"{ip}" link set lo up && exec "$0" "$@"', sys.executable, "-m", "mot_bench", *argv]

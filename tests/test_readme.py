@@ -22,7 +22,8 @@ How each block runs; the substitutions listed here are the only differences from
     * ``video:flight.mp4`` (a user's video): ``flight.mp4`` is written first from synthetic:tiny's first video
       (its first 30 frames, MPEG-4); ``model=my_yolo.onnx`` (a user's ONNX detector): the committed fold-0
       detector exported to that file by ``mot-bench export`` (YOLO layouts are tested in test_onnx_detector.py).
-  ``pip install ...`` and ``python -m pytest`` are not run here: ``.ci/run`` installs the project on a clean clone
+  ``pip install ...``, ``python -m pytest``, ``ray start`` and commands naming a user's cluster (``HEAD_IP``) are not
+  run here (tests/test_cluster.py runs the cluster's commands on a real two-node cluster): ``.ci/run`` installs the project on a clean clone
   and runs the README's test command verbatim (and running the suite inside itself would recurse).
 
 A block or command this file cannot run fails its test with the README line: add its handling here.
@@ -52,7 +53,11 @@ TRAIN = ["--epochs", "1", "--per-identity", "3", "--batch-size", "16", "--thread
 NOT_RUN = {
     "pip": "installing is what .ci/run does on a clean clone before anything else",
     "python -m pytest": ".ci/run runs the README's test command verbatim; inside the suite it would recurse",
+    "ray start": "a node of a user's cluster; tests/test_cluster.py makes a real two-node cluster with these commands",
 }
+#: a command naming one of these runs against a user's cluster: tests/test_cluster.py runs such commands on its own
+NOT_RUN_IF_NAMING = {"HEAD_IP": "the cluster of the block's ray start lines; tests/test_cluster.py runs run, detect, train, "
+                                "reid and leaderboard against a real two-node cluster"}
 
 
 @dataclass
@@ -180,7 +185,8 @@ def run_shell_line(line: str, block: Block, models: Callable[[], dict[str, Path]
             chain[-1].append(token)
     for command in (c for c in chain if c):
         text = " ".join(command)
-        reason = next((why for start, why in NOT_RUN.items() if text.startswith(start)), None)
+        reason = next((why for start, why in NOT_RUN.items() if text.startswith(start)), None) or next(
+            (why for name, why in NOT_RUN_IF_NAMING.items() if name in text), None)
         if reason:
             skipped.append(f"{text!r}: {reason}")
             continue

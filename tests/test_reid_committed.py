@@ -95,7 +95,7 @@ def _load_cached_fold(config: dict):
     if not (variant_dir("default", 0) / "manifest.json").is_file():
         return None
     dataset = load_dataset(config["dataset"])
-    fingerprint = reid_data.dataset_fingerprint(dataset, 1, config["per_identity"])
+    fingerprint = reid_data.patch_cache_key(dataset, 1, config["per_identity"])
     assert fingerprint == config["patch_fingerprint"], (
         "the synthetic benchmark or the patch extraction changed since this checkpoint was trained: "
         "retrain it with the command in its config.json")

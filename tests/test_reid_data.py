@@ -55,10 +55,10 @@ def test_fold_patches_follow_the_split_and_are_cached(tmp_path, monkeypatch):
     again = reid_data.fold_patches(ds, 0, per_identity=3)
     assert again.learning.equals(fp.learning) and again.query.equals(fp.query)
     # other settings or other annotations are another cache entry
-    assert reid_data.dataset_fingerprint(ds, 1, 4) != reid_data.dataset_fingerprint(ds, 1, 3)
+    assert reid_data.patch_cache_key(ds, 1, 4) != reid_data.patch_cache_key(ds, 1, 3)
     ds2 = multi_day_dataset()
     ds2["day0-video"].gt.boxes[0, 0] += 1
-    assert reid_data.dataset_fingerprint(ds2, 1, 3) != reid_data.dataset_fingerprint(ds, 1, 3)
+    assert reid_data.patch_cache_key(ds2, 1, 3) != reid_data.patch_cache_key(ds, 1, 3)
 
 
 def test_damaged_cache_is_rebuilt(tmp_path, monkeypatch):

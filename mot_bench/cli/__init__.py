@@ -73,13 +73,37 @@ def build_parser(only: object = _ALL) -> argparse.ArgumentParser:
     return parser
 
 
+def _run_local_ray_privately(argv: list[str], entry: bool) -> None:
+    """A command that starts its own Ray runs again in a network namespace with only the loopback interface, so its
+    unauthenticated services cannot be reached from outside (:func:`mot_bench.parallel.private_network_command`);
+    where none can be made, one line says the local Ray listens on every interface while the command runs."""
+    import os
+
+    from mot_bench.parallel import PRIVATE_NETWORK_ENV, private_network_command
+
+    if os.environ.get(PRIVATE_NETWORK_ENV):
+        return
+    command = private_network_command(argv) if entry else None  # a caller's own process cannot be moved
+    if command is None:
+        print("mot-bench: note: no private network namespace can be made here (unshare --net): the local Ray's "
+              "services listen on every interface of this machine while the command runs", file=sys.stderr)
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # Ray's own note that it found no external address to advertise is expected there: kept off the one-line output
+    os.execvpe(command[0], command, {"RAY_BACKEND_LOG_LEVEL": "error", **os.environ, PRIVATE_NETWORK_ENV: "1"})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    entry = argv is None  # the process's own command (the console script, python -m): it may be run again privately
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(only=_command_of(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if getattr(args, "executor", None) == "ray" and getattr(args, "address", None) is None:
+        _run_local_ray_privately(argv, entry)  # returns only where no private network is made (said)
     try:
         return int(args.func(args) or 0)
     except MotBenchError as exc:

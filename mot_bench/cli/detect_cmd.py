@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 from pathlib import Path
+
+from mot_bench.cli.options import add_executor_options, executor_of
 from typing import Any
 
 from mot_bench.errors import ConfigError
@@ -33,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of a seeded detector such as the oracle (default 0)")
     p.add_argument("--output", "-o", default=None, metavar="DIR", help="write det files, metrics.json and pr_curve.png here")
     p.add_argument("--json", action="store_true", help="print the combined scores as one JSON object")
+    add_executor_options(p, "sequences (of every fold)")
     p.add_argument("--no-progress", "--quiet", "-q", action="store_true",
                    help="no progress on stderr (otherwise a bar on a terminal, a status line every 10 s elsewhere)")
     p.set_defaults(func=main)
@@ -53,7 +56,7 @@ def main(args: argparse.Namespace) -> int:
     from mot_bench.progress import Progress
     from mot_bench.data.specs import load_dataset
     from mot_bench.run.detect import (
-        SUMMARY_KEYS, build_detector, run_detector, score_fold, summarise, write_detections,
+        SUMMARY_KEYS, build_detector, detect_folds, score_fold, summarise, write_detections,
     )
     from mot_bench.io import write_bytes_atomic, write_json_atomic
     from mot_bench.progress import note
@@ -81,17 +84,15 @@ def main(args: argparse.Namespace) -> int:
     per_fold: dict[str, dict[str, Any]] = {}
     # a bar on a terminal, a status line every $MOT_BENCH_PROGRESS_INTERVAL s elsewhere: as mot-bench run
     bar = Progress(total, sum(len(seqs) for seqs in names.values()), args.detector, enabled=not args.no_progress)
-    results = []
     try:
-        for fold in folds:
-            result = run_detector(dataset, detectors[fold], args.detector, fold, split, args.seed,
-                                  on_frame=bar.frame, on_sequence=bar.cell_done)
-            results.append(result)
-            per_fold["all" if fold is None else f"fold{fold}"] = score_fold(dataset, result)
+        results = detect_folds(dataset, args.detector, list(args.detector_param), list(folds), split, args.seed,
+                               executor_of(args), bar, detectors)
     except BaseException:
         bar.close(final_line=False)
         raise
     bar.close()
+    for result in results:
+        per_fold["all" if result.fold is None else f"fold{result.fold}"] = score_fold(dataset, result)
     combined = summarise(per_fold)
     report = {
         "detector": args.detector, "detector_params": list(args.detector_param), "dataset": dataset.spec,

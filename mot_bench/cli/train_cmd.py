@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from mot_bench.cli import train_detector, train_simclr
+from mot_bench.cli.options import add_executor_options, executor_of
 from mot_bench.cli.train_common import (
     check_per_identity, check_tracking_fold, dataset_meta, finish_command, report_trained,
 )
@@ -40,15 +41,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="loss/head (default vmf); simclr: self-supervised, no labels (mot_bench.cli.train_simclr); "
                         "detector: the centre-heatmap pedestrian detector on a tracking fold (mot_bench.cli.train_detector)")
     p.add_argument("--dataset", default=DEFAULT_DATASET, metavar="SPEC", help=f"dataset spec (default {DEFAULT_DATASET})")
-    p.add_argument("--fold", default="0", metavar="K",
-                   help="fold of --protocol (default 0); --model detector also takes K,K,... or 'all' (with "
-                        "--workers / --executor: folds in parallel)")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="--model detector with several folds: folds trained at once (default 1); with --executor ray "
-                        "the CPUs of a local Ray")
-    p.add_argument("--executor", default="local", choices=["local", "ray"],
-                   help="--model detector with several folds: local process pool (default) or Ray (a cluster, as run)")
-    p.add_argument("--address", default=None, help="Ray cluster address for --executor ray (default: a local Ray)")
+    p.add_argument("--fold", default="0", metavar="K|K,K|all",
+                   help="fold(s) of --protocol (default 0): several train one after the other, or --workers / "
+                        "--executor ray at once, each into DIR/fold<K> with its own one-fold command recorded")
+    add_executor_options(p, "folds (with several --fold)")
     p.add_argument("--protocol", choices=("reid", "tracking", "ood"), default=None,
                    help="(--model detector: tracking only, its default) reid: learn on the re-ID fold's learning "
                         "tracklets, validate on its gallery/query "
@@ -130,7 +126,7 @@ def _vos_settings(args: argparse.Namespace) -> dict[str, Any]:
 def _ood_fold_patches(dataset: Any, fold: int, per_identity: int) -> Any:
     """Re-ID fold patches restricted to the in-distribution identities of ``ood_split`` (OOD ones never seen)."""
     from mot_bench.data.splits import ood_split
-    from mot_bench.reid.data import FoldPatches, dataset_fingerprint, dataset_patches
+    from mot_bench.reid.data import FoldPatches, dataset_patches, patch_cache_key
 
     split = ood_split(dataset, fold)
     patches, path = dataset_patches(dataset, per_identity=per_identity)
@@ -139,10 +135,38 @@ def _ood_fold_patches(dataset: Any, fold: int, per_identity: int) -> Any:
         if len(parts[name]) == 0:
             raise ConfigError(f"OOD split of re-ID fold {fold} of {dataset.spec!r} has no in-distribution {name} patches")
     return FoldPatches(parts["learning"], parts["gallery"], parts["query"], split, path,  # type: ignore[arg-type]
-                       dataset_fingerprint(dataset, 1, per_identity))
+                       patch_cache_key(dataset, 1, per_identity))
 
 
 def main(args: argparse.Namespace) -> int:
+    """One fold, or several (``--fold 0,2`` / ``all``): one job per fold on the executor, each the one-fold run
+    into ``DIR/fold<K>`` (the weights are the one-fold command's); the exit code is the worst fold's."""
+    from mot_bench.data.specs import load_dataset
+    from mot_bench.data.splits import fold_count
+    from mot_bench.protocol import fold_list
+
+    executor = executor_of(args)  # bad executor options: one line before anything loads
+    task = "tracking" if args.model == "detector" else (args.protocol or "reid")
+    if task == "ood":
+        task = "reid"  # OOD models are trained per re-ID fold
+    folds = fold_list(str(args.fold), fold_count(task, dataset=load_dataset(args.dataset)))
+    if len(folds) == 1:
+        return train_one(argparse.Namespace(**{**vars(args), "fold": folds[0]}))
+    options = {k: v for k, v in vars(args).items() if k != "func"}
+    options.update(several=True, no_progress=args.no_progress or executor.parallel)  # one bar per worker interleaves
+    gpus = 1 if str(args.device).startswith("cuda") else 0
+    codes = list(executor.map(train_fold_job, [(options, k) for k in folds], cpus=int(args.threads), gpus=gpus))
+    return max(codes)
+
+
+def train_fold_job(options: dict[str, Any], fold: int) -> int:
+    """One fold of a several-fold ``train`` (a job of :mod:`mot_bench.parallel`): its own folder ``DIR/fold<K>``."""
+    out = str(Path(options["out"]) / f"fold{fold}") if options.get("out") else None
+    return train_one(argparse.Namespace(**{**options, "fold": fold, "out": out}))
+
+
+def train_one(args: argparse.Namespace) -> int:
+    """Train one fold (``args.fold``, a number) of any ``--model``."""
     from mot_bench.data.specs import load_dataset
     from mot_bench.reid.data import fold_patches
     from mot_bench.reid.train import TrainSettings, train_model
@@ -151,13 +175,6 @@ def main(args: argparse.Namespace) -> int:
         from mot_bench.cli import train_detector
 
         return train_detector.main(args)
-    if args.workers != 1 or args.executor != "local" or args.address is not None:
-        raise ConfigError(f"--workers / --executor / --address train several folds at once: --model detector only, "
-                          f"got --model {args.model}")
-    try:
-        args.fold = int(args.fold)
-    except ValueError:
-        raise ConfigError(f"--fold {args.fold!r}: --model {args.model} trains one fold, give its number") from None
     args.protocol = args.protocol or "reid"
     args.batch_size = 64 if args.batch_size is None else args.batch_size
     vos_fields = _vos_settings(args)  # first: --vos with another --model is an error, not silently ignored

@@ -31,7 +31,7 @@ def check_tracking_fold(fold: int, dataset: Any) -> None:
 
 def dataset_meta(dataset: Any) -> dict[str, Any]:
     """The generator facts of a synthetic dataset that a checkpoint records (empty for real data)."""
-    return {k: dataset.meta[k] for k in ("variant", "seed", "generator_version") if k in dataset.meta}
+    return dict(dataset.meta.get("generator") or {})
 
 
 def finish_command(parts: list[str], settings: Any, args: argparse.Namespace, out: Path) -> str:

@@ -71,51 +71,21 @@ def canonical_command(args: argparse.Namespace, s: Any, out: Path) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from mot_bench.data.specs import load_dataset
-    from mot_bench.data.splits import fold_count
-    from mot_bench.protocol import fold_list
+    """Train one tracking fold (``args.fold``); several folds are ``mot-bench train``'s jobs."""
+    from mot_bench.data.specs import worker_dataset
 
     if args.protocol not in (None, "tracking"):
         raise ConfigError(f"--model detector trains on a tracking fold; --protocol {args.protocol} does not apply")
     if getattr(args, "vos", False):
         raise ConfigError("--vos needs --model vmf (VOS is built on the vMF head), got --model detector")
-    if args.workers < 1:
-        raise ConfigError(f"--workers {args.workers}: must be >= 1")
     settings_from_args(args)  # bad settings fail before the dataset loads
-    dataset = load_dataset(args.dataset)
-    folds = fold_list(str(args.fold), fold_count("tracking", dataset=dataset))  # K, K,K,... or all
-    if len(folds) == 1:
-        return train_fold(vars(args), folds[0], dataset)
-    if args.workers == 1 and args.executor == "local":
-        codes = [train_fold(vars(args), k, dataset) for k in folds]
-    else:
-        from mot_bench.data.specs import share_dataset
-        from mot_bench.parallel import Executor
-
-        share_dataset(dataset, args.dataset)  # forked workers inherit it
-        options = {**vars(args), "no_progress": True}  # one bar per worker would interleave
-        options.pop("func", None)
-        jobs = [(options, k) for k in folds]
-        codes = list(Executor(args.executor, args.workers, args.address).map(train_fold_worker, jobs,
-                                                                             cpus=int(args.threads)))
-        if args.executor == "ray":  # Ray workers' own lines do not reach this terminal
-            for k in folds:
-                print(f"fold {k}: wrote {_fold_out(vars(args), k, True) / 'model.pt'}")
-    return max(codes)
+    return train_fold(vars(args), int(args.fold), worker_dataset(args.dataset))
 
 
-def _fold_out(args: dict[str, Any], fold: int, several: bool) -> Path:
-    """``--out DIR``: DIR for one fold, ``DIR/fold<K>`` for several; default ``runs/train/detector-fold<K>``."""
-    if not args.get("out"):
-        return Path("runs") / "train" / f"detector-fold{fold}"
-    return Path(args["out"]) / f"fold{fold}" if several else Path(args["out"])
-
-
-def train_fold_worker(options: dict[str, Any], fold: int) -> int:
-    """One fold in a worker process (local pool or Ray): the dataset from the worker's cache."""
-    from mot_bench.data.specs import worker_dataset
-
-    return train_fold(options, fold, worker_dataset(options["dataset"]))
+def _fold_out(args: dict[str, Any], fold: int) -> Path:
+    """``--out DIR`` (``mot-bench train`` gives each of several folds ``DIR/fold<K>``); default
+    ``runs/train/detector-fold<K>``."""
+    return Path(args["out"]) if args.get("out") else Path("runs") / "train" / f"detector-fold{fold}"
 
 
 def train_fold(options: dict[str, Any], fold: int, dataset: Any) -> int:
@@ -125,10 +95,9 @@ def train_fold(options: dict[str, Any], fold: int, dataset: Any) -> int:
     from mot_bench.centernet.train import train_detector
 
     args = argparse.Namespace(**{**options, "fold": fold})
-    several = not str(options["fold"]).strip().isdigit()
-    prefix = f"fold {fold}: " if several else ""
+    prefix = f"fold {fold}: " if options.get("several") else ""
     s = settings_from_args(args)
-    out = _fold_out(options, fold, several)
+    out = _fold_out(options, fold)
     check_tracking_fold(fold, dataset)  # the one check every trainer uses (official split files count)
     split = tracking_split(dataset, fold)
     validation = [] if args.no_validation else list(split.validation)

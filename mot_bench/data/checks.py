@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
-from mot_bench.data.sequence import GroundTruth, Tracks
+from mot_bench.data.sequence import GroundTruth, Sequence, Tracks
 from mot_bench.errors import DatasetFormatError
 
 
@@ -159,3 +159,21 @@ def pairing_warnings(gt_name: str, gt: GroundTruth, results_path: str | Path, tr
     for message in warnings:
         warn(message)
     return warnings
+
+
+def load_each(folders: Iterable[Path], load: Callable[[Path], Sequence], skip_bad: bool
+              ) -> tuple[dict[str, Sequence], dict[str, str]]:
+    """``load(folder)`` for each sequence folder, by the sequence's name: a folder that fails with a
+    :class:`DatasetFormatError` raises, or with ``skip_bad`` is recorded (folder name -> reason) and loading goes on."""
+    sequences: dict[str, Sequence] = {}
+    skipped: dict[str, str] = {}
+    for folder in folders:
+        try:
+            seq = load(folder)
+        except DatasetFormatError as exc:
+            if not skip_bad:
+                raise
+            skipped[folder.name] = str(exc)
+            continue
+        sequences[seq.name] = seq
+    return sequences, skipped

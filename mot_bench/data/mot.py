@@ -513,17 +513,9 @@ def load_mot(root: str | Path, skip_bad: bool = False, benchmark: str = "auto", 
     ]
     if not seq_dirs:
         raise DatasetFormatError("no MOTChallenge sequence folder (with seqinfo.ini, gt/, det/ or img1/) found", root)
-    sequences: dict[str, Sequence] = {}
-    skipped: dict[str, str] = {}
-    for seq_dir in seq_dirs:
-        try:
-            seq = load_sequence(seq_dir, benchmark, det_name)
-        except DatasetFormatError as exc:
-            if not skip_bad:
-                raise
-            skipped[seq_dir.name] = str(exc)
-            continue
-        sequences[seq.name] = seq
+    from mot_bench.data.checks import load_each
+
+    sequences, skipped = load_each(seq_dirs, lambda folder: load_sequence(folder, benchmark, det_name), skip_bad)
     unscored = [name for name, seq in sequences.items() if seq.gt is None]
     if unscored and len(unscored) < len(sequences):  # some are scored: the combined metrics leave these out
         from mot_bench.data.checks import warn

@@ -274,15 +274,9 @@ def load_visdrone(root: str | Path, skip_bad: bool = False) -> Dataset:
     folders = sorted(p for p in seq_root.iterdir() if p.is_dir())
     if not folders:
         raise DatasetFormatError("no sequence folders in 'sequences'", seq_root)
-    sequences: dict[str, Sequence] = {}
-    skipped: dict[str, str] = {}
-    for folder in folders:
-        try:
-            sequences[folder.name] = _load_sequence(root, folder, annotations)
-        except DatasetFormatError as exc:
-            if not skip_bad:
-                raise
-            skipped[folder.name] = str(exc)
+    from mot_bench.data.checks import load_each
+
+    sequences, skipped = load_each(folders, lambda folder: _load_sequence(root, folder, annotations), skip_bad)
     if not sequences:
         raise DatasetFormatError(f"no readable sequence ({len(skipped)} skipped)", root)
     return Dataset(spec=f"visdrone:{root}", kind="visdrone", sequences=sequences, root=str(root), skipped=skipped)

@@ -204,14 +204,6 @@ def evaluate_open_world(
     return {**summarize_open_world(counts), "counts": counts}
 
 
-def combine_open_world(results: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
-    """One combined open-world row from result dicts holding ``counts["openworld"]`` (others are skipped)."""
-    counts = [r["counts"]["openworld"] for r in results if "openworld" in (r.get("counts") or {})]
-    if not counts:
-        return {}
-    return FAMILY.summarize(FAMILY.combine(counts))
-
-
 def without_open_world(metrics: dict[str, Any] | None) -> dict[str, Any] | None:
     """``metrics`` with the open-world scores set to None and their pooled counts removed (a tracker whose
     gallery is not the dataset's people, or data without an identity gallery)."""

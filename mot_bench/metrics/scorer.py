@@ -74,10 +74,6 @@ class SequenceScorer:
         return self._accumulators[family]
 
     @property
-    def _clear(self) -> Any:  # the name tests have used for the CLEAR accumulator
-        return self._accumulators[CLEAR.name]
-
-    @property
     def last_frame(self) -> int | None:
         return self._last_frame
 

@@ -49,13 +49,14 @@ class FoldPatches:
         return {"learning": len(self.learning), "gallery": len(self.gallery), "query": len(self.query)}
 
 
-def dataset_fingerprint(dataset: Dataset, every: int, per_identity: int | None) -> str:
+def patch_cache_key(dataset: Dataset, every: int, per_identity: int | None) -> str:
     """A hash of what the patches depend on: kind, spec, GT of every sequence, extraction settings."""
     h = hashlib.sha256()
     h.update(f"v{CACHE_VERSION}|{dataset.kind}|{dataset.spec}|{every}|{per_identity}|{MIN_VISIBILITY}|{MIN_INSIDE}".encode())
+    generator = dataset.meta.get("generator") or {}  # what generated data derives from (synthetic)
     for key in ("generator_version", "seed", "variant"):
-        if key in dataset.meta:
-            h.update(f"|{key}={dataset.meta[key]}".encode())
+        if key in generator:
+            h.update(f"|{key}={generator[key]}".encode())
     for seq in sorted(dataset, key=lambda s: s.name):
         h.update(f"|{seq.name}|{seq.info.width}x{seq.info.height}|{seq.meta.get('day', '')}".encode())
         if seq.gt is not None:
@@ -91,7 +92,7 @@ def _cache_name(dataset: Dataset, fingerprint: str) -> str:
 
 def patch_cache_path(dataset: Dataset, every: int = 1, per_identity: int | None = DEFAULT_PER_IDENTITY) -> Path:
     """Where the patches of ``dataset`` with these settings are (or would be) cached."""
-    return cache_root(dataset) / "reid-patches" / _cache_name(dataset, dataset_fingerprint(dataset, every, per_identity))
+    return cache_root(dataset) / "reid-patches" / _cache_name(dataset, patch_cache_key(dataset, every, per_identity))
 
 
 def dataset_patches(dataset: Dataset, every: int = 1, per_identity: int | None = DEFAULT_PER_IDENTITY,
@@ -126,7 +127,7 @@ def fold_patches(dataset: Dataset, fold: int, protocol: str = DEFAULT_PROTOCOL, 
         if len(parts[name]) == 0:
             raise ConfigError(f"re-ID fold {fold} of {dataset.spec!r} has no {name} patches")
     return FoldPatches(parts["learning"], parts["gallery"], parts["query"], split, path,
-                       dataset_fingerprint(dataset, every, per_identity))
+                       patch_cache_key(dataset, every, per_identity))
 
 
 def tracking_fold_learning(dataset: Dataset, fold: int, protocol: str = DEFAULT_PROTOCOL, every: int = 1,

@@ -21,6 +21,8 @@ from mot_bench import plugins
 from mot_bench.data.sequence import Dataset, Detections
 from mot_bench.metrics.detection import concat_sequences, detection_scores
 from mot_bench.errors import ConfigError
+from mot_bench.parallel import Executor
+from mot_bench.progress import Progress
 from mot_bench.protocol import check_file_name, episode_seed, select_sequences
 
 SUMMARY_KEYS = ("AP", "AP_small", "AP_medium", "AP_large", "AP_occluded", "AP_visible", "Precision", "Recall", "fps",
@@ -44,38 +46,79 @@ def build_detector(detector: str, params: list[str], fold: int | None) -> Any:
     return plugin.build(**({"fold": fold} if takes_fold else {}))
 
 
+def detect_sequence(dataset: Dataset, det: Any, name: str, seq_name: str, seed: int = 0,
+                    on_frame: Callable[[], None] | None = None) -> tuple[Detections, int, float]:
+    """``det``'s boxes of every frame of one sequence (``det`` called ``name`` in errors): (detections, frames,
+    the detector's own seconds)."""
+    check_file_name(seq_name, f"sequence name in {dataset.spec}")  # it becomes a det file name
+    pixels = bool(getattr(det, "needs_frames", False))
+    seq = dataset[seq_name]
+    if pixels and not seq.has_frames:
+        raise ConfigError(f"detector {name!r} needs frames and sequence {seq_name!r} has none")
+    det.reset(seq, episode_seed(seed))  # as mot-bench run seeds it, so the files replay to run's numbers
+    rows, boxes, scores = [], [], []
+    seconds = 0.0
+    for k in range(1, seq.info.length + 1):
+        image = seq.frame(k) if pixels else None
+        t0 = time.perf_counter()
+        d = np.asarray(det.detect(k, image), dtype=np.float64).reshape(-1, 5)
+        seconds += time.perf_counter() - t0
+        rows.append(np.full(len(d), k))
+        boxes.append(d[:, :4])
+        scores.append(d[:, 4])
+        if on_frame is not None:
+            on_frame()
+    found = Detections(np.concatenate(rows) if rows else np.zeros(0), np.concatenate(boxes) if boxes else np.zeros((0, 4)),
+                       np.concatenate(scores) if scores else np.zeros(0))
+    return found, seq.info.length, seconds
+
+
 def run_detector(dataset: Dataset, det: Any, name: str, fold: int | None, split: str, seed: int = 0,
                  on_frame: Callable[[], None] | None = None,
                  on_sequence: Callable[[int], None] | None = None) -> FoldDetections:
     """Detections of every frame of the ``split`` sequences of ``fold`` by ``det`` (called ``name`` in errors),
     and the detector's own time; ``on_frame()`` after each frame, ``on_sequence(length)`` after each sequence."""
-    pixels = bool(getattr(det, "needs_frames", False))
     out: dict[str, Detections] = {}
     frames, seconds = 0, 0.0
     for seq_name in select_sequences(dataset, split, fold):
-        check_file_name(seq_name, f"sequence name in {dataset.spec}")  # it becomes a det file name
-        seq = dataset[seq_name]
-        if pixels and not seq.has_frames:
-            raise ConfigError(f"detector {name!r} needs frames and sequence {seq_name!r} has none")
-        det.reset(seq, episode_seed(seed))  # as mot-bench run seeds it, so the files replay to run's numbers
-        rows, boxes, scores = [], [], []
-        for k in range(1, seq.info.length + 1):
-            image = seq.frame(k) if pixels else None
-            t0 = time.perf_counter()
-            d = np.asarray(det.detect(k, image), dtype=np.float64).reshape(-1, 5)
-            seconds += time.perf_counter() - t0
-            frames += 1
-            rows.append(np.full(len(d), k))
-            boxes.append(d[:, :4])
-            scores.append(d[:, 4])
-            if on_frame is not None:
-                on_frame()
-        out[seq_name] = Detections(np.concatenate(rows) if rows else np.zeros(0),
-                               np.concatenate(boxes) if boxes else np.zeros((0, 4)),
-                               np.concatenate(scores) if scores else np.zeros(0))
+        out[seq_name], n, t = detect_sequence(dataset, det, name, seq_name, seed, on_frame)
+        frames, seconds = frames + n, seconds + t
         if on_sequence is not None:
-            on_sequence(seq.info.length)
+            on_sequence(n)
     return FoldDetections(fold, out, frames, seconds)
+
+
+def detect_job(dataset_spec: str, detector: str, params: list[str], fold: int | None, seq_name: str,
+               seed: int) -> tuple[Detections, int, float]:
+    """One sequence as a job of :mod:`mot_bench.parallel`: the dataset and the fold's detector rebuilt from names."""
+    from mot_bench.data.specs import worker_dataset
+
+    return detect_sequence(worker_dataset(dataset_spec), build_detector(detector, params, fold), detector, seq_name, seed)
+
+
+def detect_folds(dataset: Dataset, detector: str, params: list[str], folds: list[int | None], split: str,
+                 seed: int = 0, executor: Executor | None = None, progress: Progress | None = None,
+                 built: dict[int | None, Any] | None = None) -> list[FoldDetections]:
+    """Every fold's detections: in this process (``built`` detectors, frame by frame progress), or one job per
+    (fold, sequence) on a parallel ``executor``; the same boxes either way, assembled in fold and sequence order."""
+    if executor is None or not executor.parallel:
+        built = built or {f: build_detector(detector, params, f) for f in folds}
+        return [run_detector(dataset, built[f], detector, f, split, seed,
+                             on_frame=progress.frame if progress else None,
+                             on_sequence=progress.cell_done if progress else None) for f in folds]
+    from mot_bench.data.specs import share_dataset
+
+    share_dataset(dataset)  # forked workers inherit it
+    order = [(f, name) for f in folds for name in select_sequences(dataset, split, f)]
+    jobs = [(dataset.spec, detector, list(params), f, name, seed) for f, name in order]
+    per_fold: dict[int | None, FoldDetections] = {f: FoldDetections(f, {}, 0, 0.0) for f in folds}
+    for (f, name), (found, n, t) in zip(order, executor.map(detect_job, jobs)):
+        result = per_fold[f]
+        result.detections[name] = found
+        result.frames, result.seconds = result.frames + n, result.seconds + t
+        if progress is not None:
+            progress.cell_done(n)
+    return [per_fold[f] for f in folds]
 
 
 def score_fold(dataset: Dataset, result: FoldDetections) -> dict[str, Any]:

@@ -56,7 +56,7 @@ def code_digest() -> str:
 def source_dir(dataset: Dataset, detector: str, params: list[str], seed: int) -> Path:
     from mot_bench.data.cache import cache_root
 
-    meta = {k: dataset.meta[k] for k in ("variant", "seed", "generator_version") if k in dataset.meta}
+    meta = dict(dataset.meta.get("generator") or {})
     key = _digest({"format": CACHE_FORMAT, "dataset": dataset.spec, "meta": meta, "detector": detector,
                    "params": list(params), "seed": int(seed), "code": code_digest()})
     return cache_root(dataset) / "detections" / f"{detector}-{key}"
