@@ -32,11 +32,13 @@ from mot_bench.tracker import Tracker
 TRACKED, LOST, REMOVED = 1, 2, 3
 
 
-class _STrack:
-    """One track (or, before activation, one detection) with its Kalman state."""
+class STrack:
+    """One track (or, before it starts, one detection) with its Kalman state. A subclass of the tracker may hang
+    attributes of its own on it (``track.embedding = ...``): a detection that starts a track *is* that track, so
+    what it carried stays with it (``__dict__`` beside the slots of the fields every step reads)."""
 
     __slots__ = ("tlwh", "score", "mean", "cov", "box", "corners", "track_id", "state", "is_activated", "frame_id",
-                 "start_frame", "tracklet_len")
+                 "start_frame", "tracklet_len", "__dict__")
 
     def __init__(self, tlwh: list[float], score: float) -> None:
         self.tlwh = tlwh
@@ -58,7 +60,7 @@ class _STrack:
 PYTHON_PAIRS = 256
 
 
-def _boxes(tracks: list[_STrack]) -> list[list[float]]:
+def _boxes(tracks: list[STrack]) -> list[list[float]]:
     return [t.box for t in tracks]
 
 
@@ -71,12 +73,12 @@ def _corners(x: float, y: float, w: float, h: float) -> tuple[float, float, floa
     return (x, y, x2, y2, area) if total - total == 0.0 else None  # a sum beyond float range: numpy's way
 
 
-def _all_corners(tracks: list[_STrack]) -> list[tuple] | None:
+def _all_corners(tracks: list[STrack]) -> list[tuple] | None:
     out = [t.corners for t in tracks]
     return None if None in out else out
 
 
-def _set_states(tracks: list[_STrack], mean: np.ndarray, cov: np.ndarray) -> None:
+def _set_states(tracks: list[STrack], mean: np.ndarray, cov: np.ndarray) -> None:
     """Give each track its row of the stacked Kalman state and the box of that mean, computed as
     ``ByteTrackBoxModel.to_xywh`` does (same operations in Python, so the same values)."""
     for t, m, c, (cx, cy, a, h) in zip(tracks, mean, cov, mean[:, :4].tolist()):
@@ -95,7 +97,7 @@ def _iou(a: list[list[float]], b: list[list[float]]) -> np.ndarray:
     return iou_matrix(np.array(a, dtype=np.float64).reshape(-1, 4), np.array(b, dtype=np.float64).reshape(-1, 4))
 
 
-def _joint(a: list[_STrack], b: list[_STrack]) -> list[_STrack]:
+def _joint(a: list[STrack], b: list[STrack]) -> list[STrack]:
     seen = {t.track_id for t in a}
     out = list(a)
     for t in b:
@@ -105,8 +107,8 @@ def _joint(a: list[_STrack], b: list[_STrack]) -> list[_STrack]:
     return out
 
 
-def _sub(a: list[_STrack], b_ids: set[int]) -> list[_STrack]:
-    out: dict[int, _STrack] = {}
+def _sub(a: list[STrack], b_ids: set[int]) -> list[STrack]:
+    out: dict[int, STrack] = {}
     for t in a:
         out[t.track_id] = t
     for tid in b_ids:
@@ -116,6 +118,13 @@ def _sub(a: list[_STrack], b_ids: set[int]) -> list[_STrack]:
 
 class ByteTrackTracker(Tracker):
     """ByteTrack (Zhang et al. 2022): Kalman motion plus two-stage IoU matching that also uses low-score boxes.
+
+    Built to be extended (a subclass overrides these steps, each documented where it is defined; the defaults
+    give the reference's tracks bit for bit): :meth:`prepare` (this frame's detections as :class:`STrack`, after
+    the high / low split: attach what your cost needs, e.g. embeddings), :meth:`predict` (Kalman prediction of
+    tracks), :meth:`association_cost` (the cost matrix of one of the three stages, ``"first"``, ``"second"``,
+    ``"unconfirmed"``; None keeps ByteTrack's 1 - IoU), :meth:`on_matched` (a track took a detection: update what
+    you keep on it) and :meth:`on_started` (a detection started a track).
 
     Hyper-parameters (defaults of the reference demo, ``tools/demo_track.py``):
 
@@ -152,15 +161,45 @@ class ByteTrackTracker(Tracker):
         self.max_time_lost = int(fps / 30.0 * self.track_buffer)
         self.frame_id = 0
         self._next_id = 1
-        self.tracked: list[_STrack] = []
-        self.lost: list[_STrack] = []
+        self.tracked: list[STrack] = []
+        self.lost: list[STrack] = []
         self.removed_ids: set[int] = set()
+
+    # --- the steps a subclass may override ---------------------------------------------------------------
+
+    def prepare(self, high: list[STrack], low: list[STrack], frame: np.ndarray | None) -> None:
+        """This frame's detections, split into ``high`` (above ``track_thresh``) and ``low`` (above ``low_thresh``)
+        :class:`STrack` objects, before any association: the place to attach what :meth:`association_cost` reads
+        (appearance embeddings of their boxes ``d.tlwh``, from ``frame``). Default: nothing."""
+
+    def association_cost(self, tracks: list[STrack], dets: list[STrack], stage: str) -> np.ndarray | None:
+        """The ``(len(tracks), len(dets))`` cost matrix of a stage (``"first"``: confirmed and lost tracks against the
+        high detections, threshold ``match_thresh``; ``"second"``: tracked leftovers against the low ones, 0.5;
+        ``"unconfirmed"``: tracks started last frame against the high ones left, 0.7), assigned with a cost limit at
+        the stage's threshold. Default: None, ByteTrack's own 1 - IoU (fused with the scores in the first and last
+        stage when ``fuse_score``), computed by :meth:`iou_cost` with its fast paths."""
+        return None
+
+    def on_matched(self, track: STrack, det: STrack) -> None:
+        """``track`` took ``det`` this frame (its box and score are updated already). Default: nothing."""
+
+    def on_started(self, track: STrack) -> None:
+        """A detection started ``track`` this frame (it carries what :meth:`prepare` attached). Default: nothing."""
+
+    def iou_cost(self, tracks: list[STrack], dets: list[STrack], fuse: bool) -> np.ndarray:
+        """ByteTrack's 1 - IoU of every (track, detection) pair, times the detection score when ``fuse`` (what a
+        subclass's cost usually starts from)."""
+        cost = 1.0 - _iou(_boxes(tracks), _boxes(dets))
+        if fuse and len(dets):
+            cost = 1.0 - (1.0 - cost) * np.array([d.score for d in dets])[None, :]
+        return cost
 
     # --- the steps of the reference, one helper each -------------------------------------------------
 
-    def _associate(self, tracks: list[_STrack], dets: list[_STrack], fuse: bool, thresh: float
+    def _associate(self, tracks: list[STrack], dets: list[STrack], fuse: bool, thresh: float, stage: str
                    ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
-        """Cost 1 - IoU (fused with the detection scores), then ``assign_with_cost_limit``.
+        """The stage's cost (:meth:`association_cost`, else 1 - IoU fused with the detection scores), then
+        ``assign_with_cost_limit``.
 
         Small matrices are built in plain Python (the same operations as the numpy form, so the same
         values); when every track and every detection has at most one pair below ``thresh`` those pairs are
@@ -170,6 +209,10 @@ class ByteTrackTracker(Tracker):
         n, m = len(tracks), len(dets)
         if n == 0 or m == 0:
             return [], list(range(n)), list(range(m))
+        custom = self.association_cost(tracks, dets, stage)
+        if custom is not None:
+            matches, free_t, free_d = assign_with_cost_limit(np.asarray(custom, dtype=np.float64).reshape(n, m), thresh)
+            return [tuple(p) for p in matches.tolist()], free_t.tolist(), free_d.tolist()
         ca = cb = None
         if n * m <= PYTHON_PAIRS:
             ca, cb = _all_corners(tracks), _all_corners(dets)
@@ -196,7 +239,11 @@ class ByteTrackTracker(Tracker):
         matches_a, free_t, free_d = assign_with_cost_limit(np.array(cost, dtype=np.float64), thresh)
         return [tuple(p) for p in matches_a.tolist()], free_t.tolist(), free_d.tolist()
 
-    def _multi_predict(self, tracks: list[_STrack]) -> None:
+    def predict(self, tracks: list[STrack]) -> None:
+        """Kalman prediction of ``tracks`` in one batch (a lost track's height velocity zeroed first)."""
+        self._multi_predict(tracks)
+
+    def _multi_predict(self, tracks: list[STrack]) -> None:
         if not tracks:
             return
         mean = np.array([t.mean for t in tracks])
@@ -207,7 +254,7 @@ class ByteTrackTracker(Tracker):
         mean, cov = self.model.predict(mean, cov)
         _set_states(tracks, mean, cov)
 
-    def _correct(self, pairs: list[tuple[_STrack, _STrack]]) -> None:
+    def _correct(self, pairs: list[tuple[STrack, STrack]]) -> None:
         """Kalman update of each track with its detection (batched)."""
         if not pairs:
             return
@@ -217,8 +264,8 @@ class ByteTrackTracker(Tracker):
         mean, cov = self.model.update_z(mean, cov, z)  # z as ByteTrackBoxModel.to_z computes it
         _set_states([t for t, _ in pairs], mean, cov)
 
-    def _apply_matches(self, pairs: list[tuple[_STrack, _STrack]], activated: list[_STrack],
-                       refind: list[_STrack], corrections: list[tuple[_STrack, _STrack]]) -> None:
+    def _apply_matches(self, pairs: list[tuple[STrack, STrack]], activated: list[STrack],
+                       refind: list[STrack], corrections: list[tuple[STrack, STrack]]) -> None:
         """``STrack.update`` for tracked tracks, ``re_activate`` for the others; their Kalman corrections are
         queued in ``corrections`` (no later association step reads a matched track's mean, so the three steps'
         corrections are done as one batch, row by row the same arithmetic)."""
@@ -234,6 +281,7 @@ class ByteTrackTracker(Tracker):
             track.is_activated = True
             track.frame_id = self.frame_id
             track.score = det.score
+            self.on_matched(track, det)
 
     def update(self, detections: np.ndarray, frame: np.ndarray | None = None) -> np.ndarray:
         """One ByteTrack step; returns ``(M, 5) id x y w h`` of the confirmed tracks matched this frame."""
@@ -243,27 +291,28 @@ class ByteTrackTracker(Tracker):
         high, low = [], []
         for x, y, w, h, s in dets.tolist():
             if s > track_thresh:
-                high.append(_STrack([x, y, w, h], s))
+                high.append(STrack([x, y, w, h], s))
             elif s > low_thresh and s < track_thresh:
-                low.append(_STrack([x, y, w, h], s))
+                low.append(STrack([x, y, w, h], s))
+        self.prepare(high, low, frame)
 
-        activated: list[_STrack] = []
-        refind: list[_STrack] = []
-        corrections: list[tuple[_STrack, _STrack]] = []
-        lost_now: list[_STrack] = []
-        removed_now: list[_STrack] = []
+        activated: list[STrack] = []
+        refind: list[STrack] = []
+        corrections: list[tuple[STrack, STrack]] = []
+        lost_now: list[STrack] = []
+        removed_now: list[STrack] = []
         unconfirmed = [t for t in self.tracked if not t.is_activated]
         confirmed = [t for t in self.tracked if t.is_activated]
 
         # first association: confirmed + lost tracks with the high detections
         pool = _joint(confirmed, self.lost)
         self._multi_predict(pool)
-        matches, u_track, u_det = self._associate(pool, high, self.fuse_score, self.match_thresh)
+        matches, u_track, u_det = self._associate(pool, high, self.fuse_score, self.match_thresh, "first")
         self._apply_matches([(pool[i], high[j]) for i, j in matches], activated, refind, corrections)
 
         # second association: still-tracked leftovers with the low detections
         remaining = [pool[i] for i in u_track if pool[i].state == TRACKED]
-        matches, u_remaining, _ = self._associate(remaining, low, False, 0.5)
+        matches, u_remaining, _ = self._associate(remaining, low, False, 0.5, "second")
         self._apply_matches([(remaining[i], low[j]) for i, j in matches], activated, refind, corrections)
         for i in u_remaining:
             track = remaining[i]
@@ -273,7 +322,7 @@ class ByteTrackTracker(Tracker):
 
         # unconfirmed tracks with the high detections left over
         left = [high[j] for j in u_det]
-        matches, u_unconfirmed, u_left = self._associate(unconfirmed, left, self.fuse_score, 0.7)
+        matches, u_unconfirmed, u_left = self._associate(unconfirmed, left, self.fuse_score, 0.7, "unconfirmed")
         self._apply_matches([(unconfirmed[i], left[j]) for i, j in matches], activated, refind, corrections)
         for i in u_unconfirmed:
             unconfirmed[i].state = REMOVED
@@ -294,6 +343,7 @@ class ByteTrackTracker(Tracker):
                 track.is_activated = self.frame_id == 1
                 track.frame_id = track.start_frame = self.frame_id
                 activated.append(track)
+                self.on_started(track)
 
         # lost tracks too old
         for track in self.lost:
@@ -319,7 +369,7 @@ class ByteTrackTracker(Tracker):
                 rows.append([float(t.track_id), x, y, w, h])
         return np.array(rows, dtype=np.float64) if rows else np.zeros((0, 5))
 
-    def _remove_duplicates(self, a: list[_STrack], b: list[_STrack]) -> tuple[list[_STrack], list[_STrack]]:
+    def _remove_duplicates(self, a: list[STrack], b: list[STrack]) -> tuple[list[STrack], list[STrack]]:
         """Of a tracked and a lost track overlapping with 1 - IoU < 0.15, drop the one tracked for less time."""
         if not a or not b:
             return a, b

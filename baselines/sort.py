@@ -98,6 +98,11 @@ class SORTTracker(Tracker):
     Kalman filter: state (cx, cy, area, aspect, v_cx, v_cy, v_area) with the reference's noise
     (see :class:`baselines.kalman.SortBoxModel`). Ids: 1, 2, ... per sequence in creation order (the
     reference's counter is global across sequences and wraps at 10000; ours is reset by ``reset``).
+
+    Built to be extended (the defaults give the reference's tracks bit for bit): :meth:`prepare` (this frame's
+    detections and frame, before association: compute what your similarity needs), :meth:`association_similarity`
+    (the (detections, tracks) matrix assigned instead of IoU), :meth:`on_matched` and :meth:`on_started`; each live
+    track has a dict of its own in :attr:`track_data` (same order as :attr:`ids`) for what a subclass keeps on it.
     """
 
     def __init__(self, max_age: int = 1, min_hits: int = 3, iou_threshold: float = 0.3) -> None:
@@ -121,13 +126,33 @@ class SORTTracker(Tracker):
         self.hit_streak: list[int] = []
         self.hits: list[int] = []
         self.age: list[int] = []
+        self.track_data: list[dict] = []  # a subclass's own per-track values (embeddings, ...)
+
+    # --- the steps a subclass may override ---------------------------------------------------------------
+
+    def prepare(self, detections: np.ndarray, frame: np.ndarray | None) -> None:
+        """This frame's ``(N, 5)`` detections (all of them, as the reference uses) before association. Default:
+        nothing."""
+
+    def association_similarity(self, detections: np.ndarray, predicted: list[list[float]],
+                               iou: np.ndarray | list[list[float]]) -> np.ndarray | None:
+        """The ``(N detections, M tracks)`` similarity the assignment maximises, given the IoU with the tracks'
+        predicted boxes (``predicted``, ``x y w h``); pairs whose similarity is below ``iou_threshold`` are undone after
+        it. Default: None, the IoU itself."""
+        return None
+
+    def on_matched(self, track: int, detection: int) -> None:
+        """Track ``track`` (an index into :attr:`ids` and :attr:`track_data`) took detection ``detection``."""
+
+    def on_started(self, track: int, detection: int) -> None:
+        """Detection ``detection`` started track ``track`` (its :attr:`track_data` entry is an empty dict)."""
 
     def _keep(self, keep: list[int]) -> None:
         """Keep the tracks at these indices (ascending)."""
         if len(keep) == len(self.ids):
             return
         self.mean, self.cov = self.mean[keep], self.cov[keep]
-        for name in ("ids", "time_since_update", "hit_streak", "hits", "age"):
+        for name in ("ids", "time_since_update", "hit_streak", "hits", "age", "track_data"):
             values = getattr(self, name)
             setattr(self, name, [values[i] for i in keep])
 
@@ -136,6 +161,7 @@ class SORTTracker(Tracker):
         self.frame_count += 1
         dets = as_detections(detections)
         model = self.model
+        self.prepare(dets, frame)
 
         if self.ids:
             self.mean, self.cov = model.predict(self.mean, self.cov)
@@ -162,7 +188,8 @@ class SORTTracker(Tracker):
                 iou: np.ndarray | list[list[float]] = iou_lists(a, b)
             else:  # many pairs, or corners beyond float range: numpy's own arithmetic
                 iou = iou_matrix(dets[:, :4], np.array(predicted, dtype=np.float64))
-            matches, unmatched_dets, _ = sort_associate(iou, self.iou_threshold)
+            similarity = self.association_similarity(dets, predicted, iou)
+            matches, unmatched_dets, _ = sort_associate(iou if similarity is None else similarity, self.iou_threshold)
 
         if matches:
             d_idx = [d for d, _ in matches]
@@ -174,6 +201,8 @@ class SORTTracker(Tracker):
                 tsu[t] = 0
                 hits[t] += 1
                 streak[t] += 1
+            for d, t in matches:
+                self.on_matched(t, d)
 
         if unmatched_dets:
             mean, cov = model.initiate(dets[unmatched_dets, :4])
@@ -184,6 +213,10 @@ class SORTTracker(Tracker):
             self._next_id += n
             for values in (self.time_since_update, self.hit_streak, self.hits, self.age):
                 values.extend([0] * n)
+            first = len(self.track_data)
+            self.track_data.extend({} for _ in range(n))
+            for k, d in enumerate(unmatched_dets):
+                self.on_started(first + k, d)
 
         rows = []
         early = self.frame_count <= self.min_hits

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from baselines.common import as_detections
 from mot_bench.data.sequence import SequenceInfo
 from mot_bench.errors import ConfigError
 from mot_bench.geometry import iou_matrix
+from mot_bench.toolkit import COMMITTED_ENCODERS, embed_boxes, fold_encoder
 from mot_bench.tracker import Tracker
 
 NO_ENCODER = "none"
@@ -88,7 +90,8 @@ class TracktorTracker(Tracker):
             or "simclr" (the committed tracking encoder of the cell's fold, as the vmf tracker loads it), or a
             checkpoint folder / model.pt: Tracktor++'s re-identification with that encoder's embeddings (the
             reference uses a siamese ResNet-50 of its own, ``do_reid: True``).
-        fold: protocol fold of the committed encoder (the harness sets it per cell).
+        fold: the fold whose committed encoder to use; unset (the default), the fold the sequence is played in
+            (``info.fold`` at ``reset``), as the vmf tracker.
         inactive_patience: frames a deactivated track can be re-identified (``inactive_patience: 10``).
         max_features_num: embeddings kept per track (``max_features_num: 10``).
         reid_min_cos: minimum cosine between a track's mean appearance and a detection's embedding (ours, 0.7 as
@@ -101,6 +104,7 @@ class TracktorTracker(Tracker):
 
     needs_frames = True
     needs_detector = True
+    uses_fold = True  # with re-ID, the committed encoder is the fold's (loaded at reset from info.fold)
     detector_methods = ("regress",)
 
     def __init__(
@@ -114,7 +118,7 @@ class TracktorTracker(Tracker):
         number_of_iterations: int = 100,
         termination_eps: float = 1e-5,
         encoder: str = NO_ENCODER,
-        fold: int = 0,
+        fold: int | None = None,
         inactive_patience: int = 10,
         max_features_num: int = 10,
         reid_min_cos: float = 0.7,
@@ -141,24 +145,36 @@ class TracktorTracker(Tracker):
         self.sigma_new, self.lambda_new = float(sigma_new), float(lambda_new)
         self.do_align, self.warp_mode = bool(do_align), warp_mode
         self.number_of_iterations, self.termination_eps = int(number_of_iterations), float(termination_eps)
-        self.encoder_ref, self.fold = encoder, int(fold)
+        self.encoder_ref, self.fold = encoder, None if fold is None else int(fold)
         self.inactive_patience, self.max_features_num = int(inactive_patience), int(max_features_num)
         self.reid_min_cos, self.reid_iou_threshold = float(reid_min_cos), float(reid_iou_threshold)
-        self.encoder = None
-        if encoder != NO_ENCODER:
-            from baselines.vmf import tracking_model_path
-            from mot_bench.reid.embed import load_encoder
-
-            self.encoder = load_encoder(tracking_model_path(encoder, self.fold))
-            self.model_files = {"encoder weights": self.encoder.weights_file}  # digested into a run's cell keys
+        self.encoder: Any = None
+        self.model_files: dict[str, Any] = {}
+        if encoder != NO_ENCODER and (self.fold is not None or encoder not in COMMITTED_ENCODERS):
+            self._use_encoder_of(self.fold)  # a fixed fold or a checkpoint of the user's: its problems are said now
         self.detector = None
-        self.reset(None)
+        self._clear(None)
+
+    def _use_encoder_of(self, fold: int | None) -> None:
+        """The re-ID encoder of ``fold`` (the fixed ``fold`` wins), unless it is the one loaded."""
+
+        fold = self.fold if self.fold is not None else fold
+        if self.encoder_ref == NO_ENCODER or (self.encoder is not None and fold == self._encoder_fold):
+            return
+        self.encoder, self._encoder_fold = fold_encoder(fold, self.encoder_ref, "tracking"), fold
+        self.model_files = {"encoder weights": self.encoder.weights_file}  # digested into a run's cell keys
 
     def training_fingerprint(self) -> dict | None:
         """What the re-ID encoder learned from (None without one; the detector says its own)."""
         return None if self.encoder is None else self.encoder.training_fingerprint()
 
     def reset(self, info: SequenceInfo | None) -> None:
+        """Forget the last sequence; with re-ID, load the encoder of the fold ``info`` is played in."""
+        self._clear(info)
+        if info is not None or self.encoder is None:
+            self._use_encoder_of(None if info is None else info.fold)
+
+    def _clear(self, info: SequenceInfo | None) -> None:
         self._frame = 0
         self._next_id = 1
         self._active: list[_Track] = []
@@ -236,17 +252,10 @@ class TracktorTracker(Tracker):
 
     def _embed(self, frame: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         """Unit embeddings of the boxes' patches (a box wholly outside the frame gets a zero vector)."""
-        from mot_bench.data.patches import crop_patch
 
-        assert self.encoder is not None
-        h, w = frame.shape[:2]
-        inside = ((boxes[:, 0] < w - 1.5) & (boxes[:, 1] < h - 1.5)
-                  & (boxes[:, 0] + boxes[:, 2] > 1.5) & (boxes[:, 1] + boxes[:, 3] > 1.5))
-        out = np.zeros((len(boxes), self.encoder.embedding_dim), dtype=np.float64)
-        if inside.any():
-            patches = np.stack([crop_patch(frame, box) for box in boxes[inside]])
-            out[inside] = self.encoder.embed(patches).astype(np.float64)
-        return out
+        if self.encoder is None:
+            self._use_encoder_of(None)  # update before any reset: data without folds
+        return embed_boxes(self.encoder, frame, boxes)[0]
 
     def _add_features(self, track: _Track, embedding: np.ndarray) -> None:
         if np.any(embedding):

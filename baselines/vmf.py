@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import sys
 
@@ -31,10 +32,10 @@ from mot_bench.data.sequence import SequenceInfo
 from mot_bench.errors import ConfigError
 from mot_bench.geometry import centre_distances
 from mot_bench.threads import ThreadPolicy
+from mot_bench.toolkit import COMMITTED_ENCODERS, encoder_path, usable_boxes
 from mot_bench.tracker import Tracker, TrackUpdate
 
 OOD_MODES = ("none", "maxcos", "vos")
-COMMITTED_ENCODERS = {"vmf": "vMF", "simclr": "SimCLR"}  # mot_bench/models/tracking/<name>/fold<K>
 DEFAULT_VOS_THRESHOLD = 0.0  # the VOS head's logit: 0 is probability 0.5 of being in-distribution
 _REID_OFF_NOTED: set[str] = set()  # encoders whose "no identities, re-identification off" note was printed
 
@@ -50,22 +51,6 @@ class _Track:
     identity_cos: float = -1.0
     id_score: float = float("nan")  # the OOD score S of the summed appearance
     history: list[int] = field(default_factory=list)
-
-
-def tracking_model_path(model: str, fold: int) -> Path:
-    """``vmf`` / ``simclr`` -> the committed encoder of tracking fold ``fold`` (its learning videos); else a path."""
-    from mot_bench.reid.embed import DEFAULT_MODELS_DIR
-
-    if model in COMMITTED_ENCODERS:
-        path = DEFAULT_MODELS_DIR / "tracking" / model / f"fold{fold}"
-        if not (path / "model.pt").is_file():
-            raise ConfigError(
-                f"no committed {COMMITTED_ENCODERS[model]} tracking model for fold {fold} ({path}); train one with "
-                f"'mot-bench train --model {model} --protocol tracking --fold {fold} --out DIR' and pass "
-                "--param encoder=DIR"
-            )
-        return path
-    return Path(model)
 
 
 def encoder_identities(encoder: object) -> np.ndarray | None:
@@ -84,8 +69,9 @@ class VMFTracker(Tracker):
             ``mot_bench/models/tracking/<name>/fold<K>``) or any checkpoint folder / model.pt that
             ``load_encoder`` reads. An encoder without identities (SimCLR) gives no eq.-13 re-identification
             and no reported identities.
-        fold: protocol fold; the harness sets it per cell, so each fold uses the model trained on its own
-            learning videos.
+        fold: the fold whose committed encoder to use. Unset, the default: the fold the sequence is played in
+            (``info.fold`` at ``reset``), so each fold uses the model trained on its own learning videos; on data
+            without folds fold 0's, with a note (:func:`mot_bench.toolkit.encoder_path`).
         threshold: T, minimum equation-14 similarity of a match (thesis 5.3.2: 0.2).
         min_score: detections scoring below this are ignored (thesis 5.3.1, detector inference threshold 0.3).
         reid: re-identify unmatched detections against lost tracks by equation 13. Default (unset): on when the
@@ -119,11 +105,12 @@ class VMFTracker(Tracker):
     """
 
     needs_frames = True
+    uses_fold = True  # the committed encoder is the fold's (loaded at reset from info.fold)
 
     def __init__(
         self,
         encoder: str = "vmf",
-        fold: int = 0,
+        fold: int | None = None,
         threshold: float = 0.2,
         min_score: float = 0.3,
         reid: bool | None = None,
@@ -149,9 +136,7 @@ class VMFTracker(Tracker):
             raise ConfigError(f"max_jump must be a positive number of box heights per frame, got {max_jump}")
         if threads < 0:
             raise ConfigError(f"threads must be >= 0 (0: the process's torch threads), got {threads}")
-        from mot_bench.reid.embed import load_encoder
-
-        self.encoder_ref, self.fold, self.threads = encoder, int(fold), int(threads)
+        self.encoder_ref, self.fold, self.threads = encoder, None if fold is None else int(fold), int(threads)
         self.threshold = float(threshold)
         self.min_score = float(min_score)
         self.reid_min_cos = float(reid_min_cos)
@@ -159,37 +144,56 @@ class VMFTracker(Tracker):
         self.lost_matching = bool(lost_matching)
         self.lost_threshold = float(lost_threshold)
         self.max_jump = None if max_jump is None else float(max_jump)
-        path = tracking_model_path(encoder, self.fold)
-        self.encoder = load_encoder(path)
-        self.encoder.threads = ThreadPolicy(self.threads)  # mot_bench.threads: the one policy of every torch user
-        self.model_files = {"encoder weights": self.encoder.weights_file}  # digested into a run's cell keys
-        self.identities = encoder_identities(self.encoder)
-        if self.identities is None:
+        self.reid_wanted, self.ood = reid, ood
+        self.ood_threshold: float | None = None  # T of eq. 17 (none: nobody is judged unknown)
+        if ood == "maxcos":
+            self.ood_threshold = self.reid_min_cos
+        elif ood == "vos":
+            self.ood_threshold = DEFAULT_VOS_THRESHOLD if ood_threshold is None else float(ood_threshold)
+        self.encoder: Any = None
+        self.identities: np.ndarray | None = None
+        self.model_files: dict[str, Path] = {}
+        if self.fold is not None or encoder not in COMMITTED_ENCODERS:
+            self._use_encoder_of(self.fold)  # a fixed fold or a checkpoint of the user's: its problems are said now
+        self._clear()
+
+    def _use_encoder_of(self, fold: int | None) -> None:
+        """Load the encoder of ``fold`` (the fixed ``fold`` wins), unless it is the one loaded."""
+        from mot_bench.reid.embed import load_encoder
+
+        fold = self.fold if self.fold is not None else fold
+        if self.encoder is not None and fold == self._encoder_fold:
+            return
+        path = encoder_path(self.encoder_ref, fold, "tracking")
+        encoder = load_encoder(path)
+        identities = encoder_identities(encoder)
+        reid = self.reid_wanted
+        if identities is None:
             if reid:
                 raise ConfigError(f"reid=true needs an encoder with identities (mean directions); {path} has none")
             if reid is None and str(path) not in _REID_OFF_NOTED:
                 _REID_OFF_NOTED.add(str(path))
                 print(f"vmf tracker: encoder {path} has no identities: eq.-13 re-identification is off and no "
                       "identities are reported", file=sys.stderr)
-            self.reid = False
-        else:
-            self.reid = True if reid is None else bool(reid)
-        if ood == "vos" and not getattr(self.encoder, "has_vos", False):
+        if self.ood == "vos" and not getattr(encoder, "has_vos", False):
             raise ConfigError(f"ood=vos needs an encoder with a VOS head; {path} has none "
                               "(train one with 'mot-bench train --model vmf --vos ...')")
-        self.ood = ood
-        self.ood_threshold: float | None = None  # T of eq. 17 (none: nobody is judged unknown)
-        if ood == "maxcos":
-            self.ood_threshold = self.reid_min_cos
-        elif ood == "vos":
-            self.ood_threshold = DEFAULT_VOS_THRESHOLD if ood_threshold is None else float(ood_threshold)
-        self.reset(None)
+        encoder.threads = ThreadPolicy(self.threads)  # mot_bench.threads: the one policy of every torch user
+        self.encoder, self._encoder_fold, self.identities = encoder, fold, identities
+        self.reid = identities is not None and (True if reid is None else bool(reid))
+        self.model_files = {"encoder weights": encoder.weights_file}  # digested into a run's cell keys
 
-    def reset(self, info: SequenceInfo | None) -> None:
+    def _clear(self) -> None:
         self._frame = 0
         self._next_id = 1
         self._active: list[_Track] = []  # tracks matched in the previous frame
         self._lost: list[_Track] = []  # recently lost tracks, kept for re-identification
+
+    def reset(self, info: SequenceInfo | None) -> None:
+        """Forget the last sequence; load the encoder of the fold ``info`` is played in (unless ``fold`` is fixed)."""
+        self._clear()
+        if info is not None or self.encoder is None:
+            self._use_encoder_of(None if info is None else info.fold)
 
     # --- steps ---------------------------------------------------------------------------------------
 
@@ -248,11 +252,10 @@ class VMFTracker(Tracker):
         self._frame += 1
         t = self._frame
         dets = np.asarray(detections, dtype=np.float64).reshape(-1, 5)
-        h, w = frame.shape[:2]
-        # at least a pixel and a half inside the frame, so the rounded crop is never empty
-        inside = ((dets[:, 0] < w - 1.5) & (dets[:, 1] < h - 1.5)
-                  & (dets[:, 0] + dets[:, 2] > 1.5) & (dets[:, 1] + dets[:, 3] > 1.5))
-        dets = dets[(dets[:, 4] >= self.min_score) & (dets[:, 2] > 0) & (dets[:, 3] > 0) & inside]
+        if self.encoder is None:
+            self._use_encoder_of(None)  # update before any reset: data without folds
+        # usable_boxes: positive size and at least a pixel and a half inside the frame (a rounded crop is never empty)
+        dets = dets[(dets[:, 4] >= self.min_score) & usable_boxes(frame.shape, dets[:, :4])]
         boxes = dets[:, :4]
         emb = self._embed(self._patches(frame, boxes))
 

@@ -27,6 +27,7 @@ from mot_bench.errors import ConfigError, MotBenchError, PluginError
 from mot_bench.tracker import REQUIRED_METHODS as TRACKER_METHODS
 from mot_bench.tracker import REQUIRED_SIGNATURE as TRACKER_SIGNATURE
 from mot_bench.tracker import missing_methods as missing_tracker_methods
+from mot_bench.tracker import signature_problems as tracker_signature_problems
 
 KINDS = ("trackers", "detectors", "ood_scorers")
 T = TypeVar("T")
@@ -241,6 +242,10 @@ def check_interface(kind: str, name: str, obj: Any) -> None:
     """Refuse, in one line, a plug-in (class or instance) without the methods its kind requires."""
     if kind == "trackers":  # the tracker's own rule (attach_detector is required with needs_detector)
         missing = missing_tracker_methods(obj)
+        if not missing:
+            problems = tracker_signature_problems(obj)
+            if problems:
+                raise PluginError(f"tracker {name!r}: {problems[0]}; a tracker needs {_SIGNATURES['trackers']}")
     else:
         missing = [m for m in REQUIRED.get(kind, ()) if not callable(getattr(obj, m, None))]
     if missing:

@@ -130,9 +130,17 @@ class TrackerProtocol(Protocol):
 
 REQUIRED_METHODS = ("reset", "update")
 # TrackerAdapter supplies what a class lacks
-OPTIONAL_PARTS = ("needs_frames", "needs_detector", "detector_methods", "attach_detector", "finish", "known_identities")
+OPTIONAL_PARTS = ("needs_frames", "needs_detector", "detector_methods", "attach_detector", "finish", "known_identities",
+                  "uses_fold")
 REQUIRED_SIGNATURE = "reset(info) and update(detections, frame)"
 DETECTOR_HOOK = "attach_detector"  # required only with needs_detector = True
+
+
+def uses_fold(tracker: Any) -> bool:
+    """Whether a tracker (class or instance) says its output depends on the fold it is played in (it reads
+    ``info.fold`` in ``reset``, e.g. to load that fold's model): a run then plays each fold's cells, never copies a
+    video's result from one fold to another."""
+    return bool(getattr(tracker, "uses_fold", False))
 
 
 def missing_methods(tracker: Any) -> list[str]:
@@ -185,6 +193,7 @@ class TrackerAdapter:
         self.tracker = tracker
         self.needs_frames = bool(getattr(tracker, "needs_frames", False))
         self.needs_detector = bool(getattr(tracker, "needs_detector", False))
+        self.uses_fold = uses_fold(tracker)
         self.detector_methods = detector_methods_of(tracker)
         self._finish = getattr(tracker, "finish", None)
         self._known = getattr(tracker, "known_identities", None)
@@ -218,3 +227,100 @@ class TrackerAdapter:
             return None
         known = self._known()
         return None if known is None else np.asarray(known)
+
+
+# --- checking a tracker, as Gymnasium's check_env checks an environment ------------------------------------
+
+#: how many positional arguments (besides self) each required method is called with
+CALLED_WITH = {"reset": ("info",), "update": ("detections", "frame")}
+
+
+def signature_problems(tracker: Any) -> list[str]:
+    """What in ``tracker``'s (a class or an instance) required methods cannot take the harness's call: ``reset(info)``
+    and ``update(detections, frame)`` by position (empty: they can). Cheap: nothing is built or run."""
+    import inspect
+
+    problems = []
+    for name, args in CALLED_WITH.items():
+        method = getattr(tracker, name, None)
+        if not callable(method):
+            continue  # missing_methods says so
+        try:
+            signature = inspect.signature(method)
+        except (TypeError, ValueError):
+            continue  # a builtin or C method: nothing to inspect
+        placeholders = [None] * len(args)
+        bound_self = isinstance(tracker, type) and not isinstance(inspect.getattr_static(tracker, name), staticmethod)
+        try:
+            signature.bind(*([None] if bound_self else []), *placeholders)
+        except TypeError:
+            label = tracker.__name__ if isinstance(tracker, type) else type(tracker).__name__
+            problems.append(f"{label}.{name}{signature} cannot be called as {name}({', '.join(args)})")
+    return problems
+
+
+def _probe_sequence(needs_frames: bool, frames: int, fold: int | None
+                    ) -> tuple[SequenceInfo, list[np.ndarray], list[np.ndarray | None]]:
+    """A small scene for :func:`check_tracker`: three people walking, with a missed box and a low-score one."""
+    rng = np.random.default_rng(0)
+    info = SequenceInfo("check_tracker", 30.0, 160, 120, frames, "test", fold=fold,
+                        split="all" if fold is None else "test")
+    dets, images = [], []
+    for t in range(1, frames + 1):
+        rows = [[10 + 3 * t + 40 * p, 20 + 10 * p + t, 14, 36, 0.9 - 0.3 * (p == 2)] for p in range(3) if (t + p) % 5]
+        dets.append(np.array(rows, dtype=np.float64).reshape(-1, 5))
+        images.append(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8) if needs_frames else None)
+    return info, dets, images
+
+
+def check_tracker(tracker: Any, frames: int = 6) -> None:
+    """Check a tracker (a class, built with its defaults, or an instance) as the harness will call it, raising a
+    one-line :class:`~mot_bench.errors.PluginError` at the first problem: the required methods and what they can
+    be called with; on a small generated scene, ``update``'s output (an ``(M, 5)`` array or a :class:`TrackUpdate`,
+    finite boxes, positive integer ids, none twice in a frame), that it changes neither its ``detections`` nor its
+    ``frame`` argument, ``finish()``'s output, and that the same input after ``reset`` gives the same output.
+    The harness runs the cheap part (methods and signatures) before any frame is played."""
+    from mot_bench.data.actions import check_frame_tracks
+    from mot_bench.errors import MotBenchError, PluginError
+
+    label = tracker.__name__ if isinstance(tracker, type) else type(tracker).__name__
+    problems = [f"{label} has no {m}()" for m in missing_methods(tracker)] + signature_problems(tracker)
+    if problems:
+        raise PluginError(f"check_tracker: {problems[0]}; a tracker needs {REQUIRED_SIGNATURE}")
+    instance = tracker() if isinstance(tracker, type) else tracker
+    adapter = TrackerAdapter(instance)
+    if adapter.needs_detector:
+        return  # a joint detector-tracker needs the run's detector to be driven: the harness checks it there
+    # a tracker that uses its fold (its model) is checked as played in fold 0
+    info, dets, images = _probe_sequence(adapter.needs_frames, frames, 0 if adapter.uses_fold else None)
+
+    def play() -> list[TrackUpdate]:
+        adapter.reset(info)
+        out = []
+        for k, (d, image) in enumerate(zip(dets, images), start=1):
+            d_in, image_in = d.copy(), None if image is None else image.copy()
+            try:
+                update = adapter.update(d_in, image_in)
+                check_frame_tracks(k, update.tracks[:, 0], update.tracks[:, 1:])
+            except MotBenchError as exc:
+                raise PluginError(f"check_tracker: {label}.update: {exc}") from None  # it names the frame
+            except Exception as exc:  # noqa: BLE001 - whatever the plug-in raises is the problem reported
+                raise PluginError(f"check_tracker: {label}.update raised {type(exc).__name__} at frame {k}: {exc}") from None
+            if not np.array_equal(d_in, d) or (image is not None and image_in is not None
+                                               and not np.array_equal(image_in, image)):
+                raise PluginError(f"check_tracker: {label}.update changed its detections or frame argument in place "
+                                  f"at frame {k}; work on a copy")
+            if (update.tracks[:, 0] < 1).any():
+                raise PluginError(f"check_tracker: {label}.update at frame {k}: track ids must be >= 1")
+            out.append(update)
+        final = adapter.finish()
+        if final is not None:
+            out.append(final)
+        return out
+
+    first, second = play(), play()
+    same = len(first) == len(second) and all(
+        np.array_equal(a.tracks, b.tracks) and np.array_equal(a.revisions, b.revisions) for a, b in zip(first, second))
+    if not same:
+        raise PluginError(f"check_tracker: {label} gave other tracks for the same input after reset(); reset must "
+                          "forget the previous sequence")

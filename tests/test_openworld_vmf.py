@@ -169,9 +169,9 @@ def test_committed_encoder_names(tmp_path, monkeypatch):
     import mot_bench.reid.embed
 
     monkeypatch.setattr(mot_bench.reid.embed, "DEFAULT_MODELS_DIR", tmp_path / "models")  # none committed
-    with pytest.raises(ConfigError, match="no committed SimCLR tracking model for fold 9"):
+    with pytest.raises(ConfigError, match="no committed SimCLR tracking encoder for fold 9"):
         VMFTracker(encoder="simclr", fold=9)
-    with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
+    with pytest.raises(ConfigError, match="no committed vMF tracking encoder for fold 9"):
         VMFTracker(encoder="vmf", fold=9)
     monkeypatch.undo()
     from mot_bench.training.checkpoint import CheckpointError

@@ -238,7 +238,8 @@ def test_python_block(block: Block, cache, tmp_path: Path, monkeypatch, capsys) 
         assert namespace["info"]["metrics"]["MOTA"] == pytest.approx(1 + namespace["episode_return"], abs=1e-9)
     from mot_bench.tracker import Tracker
 
-    trackers = [k for k, v in namespace.items() if isinstance(v, type) and issubclass(v, Tracker) and v is not Tracker]
+    trackers = [k for k, v in namespace.items() if isinstance(v, type) and issubclass(v, Tracker)
+                and v.__module__ == "readme_block"]  # the block's own classes, not those it imports
     for cls in trackers:
         # played the way the README's text runs it unregistered: module:Class from the module its toml names
         targets = [v for b in BLOCKS if b.lang == "toml" for group in _entry_points(b).values()

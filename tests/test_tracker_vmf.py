@@ -79,7 +79,7 @@ def test_missing_committed_model_is_a_clear_error(tmp_path, monkeypatch):
     import mot_bench.reid.embed
 
     monkeypatch.setattr(mot_bench.reid.embed, "DEFAULT_MODELS_DIR", tmp_path)  # a checkout without models
-    with pytest.raises(ConfigError, match="no committed vMF tracking model for fold 9"):
+    with pytest.raises(ConfigError, match="no committed vMF tracking encoder for fold 9"):
         VMFTracker(fold=9)
 
 

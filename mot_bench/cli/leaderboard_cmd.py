@@ -16,13 +16,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Without options, print the leaderboard tables. --update re-runs the methods declared in "
             "DIR/methods.json and rewrites their rows (the only way rows change). --check re-runs each method's "
-            "check folds and fails with a per-metric diff when a result moved beyond its tolerance."
+            "check folds and fails with a per-metric diff when a result moved beyond its tolerance. --compare A B "
+            "prints, per task holding both, A - B per fold, A's wins out of the folds and the mean difference with "
+            "its 95 %% paired t interval (mot_bench.leaderboard.compare says why t and not a bootstrap)."
         ),
     )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--update", action="store_true", help="re-run methods and rewrite their rows")
     mode.add_argument("--check", action="store_true", help="re-run the check folds and compare with the rows")
-    mode.add_argument("--json", action="store_true", help="print all rows as a JSON list")
+    mode.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
+                      help="paired comparison of two rows per task (a method name, TASK/NAME, or the plug-in of "
+                           "exactly one row)")
+    p.add_argument("--metric", default=None, help="--compare: the metric (default: each task's first column)")
+    p.add_argument("--json", action="store_true", help="print all rows (or, with --compare, the comparisons) as JSON")
     mode.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
     p.add_argument("--method", default=None, help="only this declared method (NAME, or TASK/NAME when several tasks declare NAME), or a whole TASK")
     p.add_argument("--leaderboard", type=Path, default=None, metavar="DIR",
@@ -45,7 +51,15 @@ def main(args: argparse.Namespace) -> int:
 
     from mot_bench.partial import exit_status, report
 
+    from mot_bench.errors import ConfigError
+
+    if args.metric is not None and args.compare is None:
+        raise ConfigError("--metric: only with --compare A B")
+    if args.json and (args.update or args.check or args.markdown):
+        raise ConfigError("--json: shows the rows, or --compare's comparisons; not with --update, --check or --markdown")
     board = lb.resolve_board(args.leaderboard, writing=args.update)
+    if args.compare is not None:
+        return _compare(board, *args.compare, args.metric, args.json)
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     allow = getattr(args, "allow_partial", False)
     failed: list[dict] | None = [] if getattr(args, "keep_going", False) or allow else None
@@ -81,4 +95,21 @@ def main(args: argparse.Namespace) -> int:
     for data in boards:
         print(lb.render_markdown(data) if args.markdown else lb.render_terminal(data))
         print()
+    return 0
+
+
+def _compare(board: Path, a: str, b: str, metric: str | None, as_json: bool) -> int:
+    from mot_bench import leaderboard as lb
+    from mot_bench.errors import ConfigError
+    from mot_bench.leaderboard import compare
+
+    comparisons = compare.compare(lb.all_boards(board), a, b, metric)
+    unscored = [c for c in comparisons if c.n == 0]
+    if len(unscored) == len(comparisons):
+        raise ConfigError(f"--metric {comparisons[0].metric!r}: no fold of {a!r} and {b!r} has it in common")
+    if as_json:
+        json.dump([compare.as_json(c) for c in comparisons], sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
+    print("\n\n".join(compare.render(c) for c in comparisons))
     return 0

@@ -30,6 +30,10 @@ class SequenceInfo:
     height: int
     length: int  # number of frames; frames are numbered 1..length
     dataset: str = ""  # dataset kind that produced it: "synthetic", "pdestre", "mot", "visdrone", "video"
+    #: the protocol fold and split the sequence is played in (what ``reset(info)`` tells a tracker that keeps one
+    #: model per fold); ``None`` / ``"all"`` on data without protocol folds, never a made-up fold 0
+    fold: int | None = None
+    split: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -39,6 +43,8 @@ class SequenceInfo:
             "height": self.height,
             "length": self.length,
             "dataset": self.dataset,
+            "fold": self.fold,
+            "split": self.split,
         }
 
 

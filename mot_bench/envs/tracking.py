@@ -13,7 +13,8 @@ Observation (``spaces.Dict``):
                     accepts and which stacks to one array instead of a tuple of rows);
     ``frame_index`` the 1-based frame number;
     ``sequence``    the video's name.
-Sequence metadata (size, fps, length) is in ``info["sequence_info"]`` from ``reset``.
+Sequence metadata (size, fps, length, and the fold and split it is played in: None / "all" on data without folds)
+is in ``info["sequence_info"]`` from ``reset``.
 
 Action (``spaces.Dict``):
     ``tracks``      stacked Sequence of {``id``: int64 >= 1, ``box``: float64 ``x y w h``}: this frame's boxes;
@@ -95,6 +96,8 @@ class TrackingEnv(gym.Env):
         reward_mode: str = "frame",
         known_identities: Any = None,
     ) -> None:
+        """``sequences`` given (a run's cell) play those names; ``fold`` / ``split`` then only say where they belong
+        (``reset``'s ``info["sequence_info"]``)."""
         from mot_bench import plugins, protocol as protocol_mod
         from mot_bench.data.specs import load_dataset
 
@@ -110,6 +113,8 @@ class TrackingEnv(gym.Env):
             if len(selection.folds) != 1:
                 raise ConfigError(f"fold={fold!r}: an environment plays one fold; make one per fold")
             sequences = protocol_mod.select_sequences(self.dataset, selection.split, selection.folds[0], protocol)
+            split, fold = selection.split, selection.folds[0]
+        self.fold, self.split = fold, split  # told to the tracker in info["sequence_info"]
         unknown = [s for s in sequences if s not in self.dataset.sequences]
         if unknown:
             raise ConfigError(f"unknown sequence(s) {', '.join(unknown)} in dataset {self.dataset.spec!r}")
@@ -227,7 +232,7 @@ class TrackingEnv(gym.Env):
             self._scorer = SequenceScorer(seq.gt)
         obs = self._observe()
         info = {
-            "sequence_info": seq.info.as_dict(),
+            "sequence_info": {**seq.info.as_dict(), "fold": self.fold, "split": self.split},
             "frames_left": self._length - self._t,
             "last_frame": self._t == self._length,
             "detector_seed": self._detector_seed,

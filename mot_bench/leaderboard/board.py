@@ -359,14 +359,54 @@ def table_rows(data: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     from mot_bench.protocol import DEFAULT_PROTOCOL
 
     body = []
-    for r in sorted(data["rows"], key=lambda r: -float(r["metrics"].get(keys[0], float("-inf")) or 0) if keys else 0):
+    rows = ranked_rows(data, keys[0]) if keys else list(data["rows"])
+    reference = reference_row(rows)
+    for r in rows:
         name = r["method"] + ("" if r.get("protocol") == DEFAULT_PROTOCOL else f" (protocol {r.get('protocol')}: not comparable)")
+        if keys and reference is not None and r is not reference and _level_with(data["task"], r, reference, keys[0]):
+            name += " " + LEVEL_MARK
         cells = [name, str(len(r["folds"]))] + [_cell(k, r["metrics"].get(k), r["std"].get(k)) for k in keys]
         if with_fps:
             fps = (r.get("speed") or {}).get("tracker_fps")
             cells.append("-" if not isinstance(fps, (int, float)) else f"{fps:.0f}")
         body.append(cells)
     return head, body
+
+
+#: marks a row whose difference from the top row is not significant (mot_bench.leaderboard.compare)
+LEVEL_MARK = "≈"
+
+
+def ranked_rows(data: dict[str, Any], key: str) -> list[dict[str, Any]]:
+    """The rows in table order: by ``key``, highest first."""
+    return sorted(data["rows"], key=lambda r: -float(r["metrics"].get(key, float("-inf")) or 0))
+
+
+def reference_row(ranked: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The row the others are tested against: the first of the ranked rows over at least two folds."""
+    return next((r for r in ranked if len(r["folds"]) >= 2), None)
+
+
+def _level_with(task: str, row: dict[str, Any], top: dict[str, Any], key: str) -> bool:
+    """``row`` is not significantly worse than the top row on ``key``: the paired t interval of their per-fold
+    differences (over at least two common folds, the same protocol) contains 0."""
+    from mot_bench.leaderboard.compare import paired
+
+    if row.get("protocol") != top.get("protocol"):
+        return False
+    comparison = paired(task, row, top, key)
+    return comparison.n >= 2 and not comparison.significant
+
+
+def _level_note(data: dict[str, Any], head: list[str], body: list[list[str]]) -> list[str]:
+    if not any(cells[0].endswith(" " + LEVEL_MARK) for cells in body):
+        return []
+    reference = reference_row(ranked_rows(data, head[2]))
+    assert reference is not None
+    return [f"{LEVEL_MARK}: not significantly different from {reference['method']} (the top row over at least two "
+            f"folds) on {head[2]}: the 95 % paired t interval of the per-fold differences, over the folds both rows "
+            "have, contains 0 (`mot-bench leaderboard --compare`); rows sharing fewer than two folds with it are not "
+            "tested.", ""]
 
 
 def render_markdown(data: dict[str, Any]) -> str:
@@ -382,7 +422,8 @@ def render_markdown(data: dict[str, Any]) -> str:
         "|" + "|".join("---" for _ in head) + "|",
     ]
     lines += ["| " + " | ".join(row) + " |" for row in body]
-    return "\n".join(lines) + "\n"
+    note = _level_note(data, head, body)
+    return "\n".join(lines + ([""] + note[:1] if note else [])) + "\n"
 
 
 def render_terminal(data: dict[str, Any]) -> str:

@@ -66,7 +66,8 @@ EXTRA_RATIO_KEYS = _names(k for k in all_keys(_REQUIRED) if not k.published and 
 EXTRA_COUNT_KEYS = _names(k for k in all_keys(_REQUIRED) if not k.published and k.is_count)
 #: every integral value of any family (counts: shown as integers; a mean over folds is rounded back for one fold)
 COUNT_KEYS = frozenset(k.name for k in all_keys() if k.is_count)
-LOWER_IS_BETTER = frozenset(k.name for k in all_keys() if k.better == "lower")
+#: the keys where a smaller value is better (FPR95: the OOD ranking metric, :mod:`mot_bench.metrics.ranking`)
+LOWER_IS_BETTER = frozenset(k.name for k in all_keys() if k.better == "lower") | {"FPR95"}
 OPTIONAL_FAMILY_KEYS = {f.name: f.key_names() for f in FAMILIES if not f.required}
 
 

@@ -11,7 +11,7 @@ import threading
 import time
 import traceback
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Iterator
 
 from mot_bench.data.sequence import Dataset, Tracks
@@ -146,13 +146,19 @@ def run_cell(dataset: Dataset, cell: Cell, spec: RunSpec, on_frame: Any = None) 
         return CellResult(cell, "failed", f"{' and '.join(needing)} need(s) frames and this sequence has no "
                           "images or video", seconds=time.perf_counter() - started)
     try:
+        if tracker.uses_fold:  # its gallery is its fold's model's, which it loads at reset(info)
+            tracker.reset(replace(dataset[cell.sequence].info, fold=cell.fold, split=spec.split))
         known = gallery_array(tracker.known_identities())
+    except MotBenchError:
+        raise  # a missing model or a bad parameter is the run's error, not the cell's
     except Exception as exc:  # noqa: BLE001 - a faulty plug-in fails its cell
         return CellResult(cell, "failed", f"tracker's known_identities(): {type(exc).__name__}: {exc}",
                           seconds=time.perf_counter() - started)
     env = TrackingEnv(
         dataset,
         sequences=[cell.sequence],
+        fold=cell.fold,
+        split=spec.split,
         detector=detector,
         with_frames=tracker.needs_frames,
         reward_mode="episode",  # the run needs the final metrics only, not per-frame rewards

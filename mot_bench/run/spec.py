@@ -16,7 +16,7 @@ from mot_bench.data.sequence import Dataset
 from mot_bench.data.formats import dataset_traits
 from mot_bench.errors import ConfigError, PluginError
 from mot_bench.plugins import ResolvedPlugin, available, resolve_plugin
-from mot_bench.tracker import detector_mismatch, missing_detector_methods
+from mot_bench.tracker import detector_mismatch, missing_detector_methods, uses_fold
 from mot_bench.protocol import DEFAULT_PROTOCOL, Cell, Selection, cells, has_protocol, select
 from mot_bench.progress import note
 from mot_bench.run.models import model_warnings
@@ -32,9 +32,11 @@ class RunSpec:
     detector_plugin: ResolvedPlugin
     seed: int = 0
     frame_budget: float | None = None
+    split: str | None = None  # the split the cells belong to (told to the tracker; no number depends on it)
 
     def __post_init__(self) -> None:
         check_detector_fits(self.tracker_plugin, self.detector_plugin)
+        check_fold_convention(self.tracker_plugin)
 
     @classmethod
     def of(cls, tracker: str, tracker_params: list[str] | Mapping[str, Any] | None = None, detector: str = "oracle",
@@ -54,13 +56,14 @@ class RunSpec:
 
     @property
     def fold_aware(self) -> bool:
-        """The tracker or the detector takes the cell's fold (one model per fold, e.g. the vMF encoder or the learned
-        detector); otherwise a video scores alike in every fold, and a run plays it once."""
-        return _takes_cell_fold(self.tracker_plugin) or _takes_cell_fold(self.detector_plugin)
+        """The tracker uses the fold it is played in (``uses_fold``: it reads ``info.fold`` at ``reset``, e.g. the vMF
+        encoder) or the detector takes the cell's fold (a learned detector's checkpoint); otherwise a video scores
+        alike in every fold, and a run plays it once."""
+        return uses_fold(self.tracker_plugin.cls) or _takes_cell_fold(self.detector_plugin)
 
     def tracker_overrides(self, cell: Cell) -> dict[str, Any]:
-        """``fold=cell.fold`` for a fold-aware tracker whose fold the user did not set; else nothing."""
-        return {"fold": cell.fold} if cell.fold is not None and _takes_cell_fold(self.tracker_plugin) else {}
+        """Nothing: a tracker learns its fold from ``reset(info)`` (``info.fold``), never from its constructor."""
+        return {}
 
     def detector_overrides(self, cell: Cell) -> dict[str, Any]:
         """The same for the detector (a learned detector's per-fold checkpoint)."""
@@ -96,17 +99,28 @@ def check_detector_fits(tracker: ResolvedPlugin, detector: ResolvedPlugin) -> No
     raise ConfigError(detector_mismatch(tracker.name, detector.name, missing, fitting))
 
 
+def check_fold_convention(tracker: ResolvedPlugin) -> None:
+    """Refuse a tracker whose constructor takes ``fold`` but which does not declare ``uses_fold``: the harness tells
+    a tracker its fold in ``reset(info)`` (``info.fold``) and never sets a constructor's ``fold``, so such a tracker
+    would play every fold with its default fold's model (unless the user fixed one with ``--param fold=K``)."""
+    if tracker.fold_aware and not tracker.fold_given and not uses_fold(tracker.cls):
+        raise ConfigError(f"tracker {tracker.name!r}: its constructor takes 'fold', which the harness does not set; "
+                          "read the fold in reset(info) (info.fold) and declare 'uses_fold = True', or fix one with "
+                          "--param fold=K")
+
+
 def _takes_cell_fold(plugin: ResolvedPlugin) -> bool:
     return plugin.fold_aware and not plugin.fold_given
 
 
 def is_fold_aware(name: str, kind: str = "trackers") -> bool:
-    """Trackers (and detectors, ``kind="detectors"``) whose constructor takes ``fold`` (e.g. one trained model per
-    fold) get the cell's fold.
+    """Trackers that declare ``uses_fold`` and detectors (``kind="detectors"``) whose constructor takes ``fold`` (e.g.
+    one trained model per fold) are played in each fold (a tracker told so in ``reset(info)``).
 
     Every other plug-in's output on a video is the same in every fold, so a run plays each video once.
     """
-    return resolve_plugin(kind, name).fold_aware
+    plugin = resolve_plugin(kind, name)
+    return uses_fold(plugin.cls) if kind == "trackers" else plugin.fold_aware
 
 
 @dataclass
@@ -226,7 +240,7 @@ def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
     dataset = load_dataset(request.dataset, skip_bad=request.skip_bad)
     selection = select(dataset, request.split, request.fold)  # the one split/fold rule (mot_bench.protocol)
     detector = given or resolve_plugin("detectors", default_detector(dataset), request.detector_params)
-    spec = RunSpec(tracker, detector, seed=request.seed, frame_budget=request.frame_budget)
+    spec = RunSpec(tracker, detector, seed=request.seed, frame_budget=request.frame_budget, split=selection.split)
     todo = cells(dataset, selection.split, selection.folds, request.protocol)
     # a per-fold model (a learned detector's or tracker's checkpoint) must exist for every fold before anything is
     # written: a missing one is a one-line error, not an output folder with a config and no results. The files
@@ -247,14 +261,20 @@ def plan_run(request: RunRequest, progress: bool = True) -> RunPlan:
 
 def build_instances(spec: RunSpec, folds: list[int | None]) -> dict[tuple[str, int | None], Any]:
     """The tracker and the detector of each fold, ``{(kind, fold): instance}``: one per fold for a plug-in that
-    takes the cell's fold (its per-fold model), one (fold None) otherwise. Built at plan time, so a missing
-    checkpoint or a bad parameter is one line before anything is written; discarded after (cells build their own)."""
+    takes the cell's fold (its per-fold model; a tracker that ``uses_fold`` is reset with each fold's info, as it
+    loads that fold's model there), one (fold None) otherwise. Built at plan time, so a missing checkpoint or a bad
+    parameter is one line before anything is written; discarded after (cells build their own)."""
+    from mot_bench.data.sequence import SequenceInfo
+
     out: dict[tuple[str, int | None], Any] = {}
     for fold in folds:
         cell = Cell(fold, "")
         for kind, plugin, overrides in (("trackers", spec.tracker_plugin, spec.tracker_overrides(cell)),
                                         ("detectors", spec.detector_plugin, spec.detector_overrides(cell))):
-            slot = (kind, fold if overrides else None)
+            by_info = kind == "trackers" and uses_fold(plugin.cls)  # it loads the fold's model at reset(info)
+            slot = (kind, fold if overrides or by_info else None)
             if slot not in out:
                 out[slot] = plugin.build(**overrides)
+                if by_info:
+                    out[slot].reset(SequenceInfo("plan", 30.0, 1, 1, 1, "", fold=fold, split=spec.split))
     return out
