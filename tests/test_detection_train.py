@@ -219,8 +219,9 @@ def test_several_folds_train_in_a_pool_like_one_at_a_time(cache, tmp_path, capfd
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--fold", "all"], "trains one fold"),
-    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--workers", "2"], "--model detector only"),
+    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--fold", "7"], "--fold 7 is out of range: valid folds are 0..4"),
+    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--fold", "x"], "or 'all', not 'x'"),
+    (["train", "--model", "vmf", "--dataset", "synthetic:tiny", "--fold", "0,0"], "names fold 0 twice"),
     (TRAIN_ARGS + ["--fold", "0,0"], "names fold 0 twice"),
     (TRAIN_ARGS + ["--fold", "all", "--workers", "0"], "--workers 0"),
 ])

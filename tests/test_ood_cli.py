@@ -110,7 +110,10 @@ def test_bad_input_is_one_line_exit_2(reid_model, capsys, argv, message):
     assert err.count("\n") == 0 and message in err, err
 
 
-def test_missing_committed_checkpoint_names_the_train_command(cache, capsys):
+def test_missing_committed_checkpoint_names_the_train_command(cache, capsys, monkeypatch, tmp_path):
+    import mot_bench.reid.embed
+
+    monkeypatch.setattr(mot_bench.reid.embed, "DEFAULT_MODELS_DIR", tmp_path)  # a checkout without fold 4's models
     assert main(["ood", "--scorer", "vos", "--model", "vmf_vos", "--setting", "one-dataset", "--fold", "4",
                  "--dataset", TINY]) == 2
     err = capsys.readouterr().err.strip()

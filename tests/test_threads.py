@@ -88,7 +88,10 @@ def test_the_bundled_torch_users_take_the_policy(tmp_path):
     from baselines.vmf import VMFTracker
     from mot_bench.detectors.centernet import CenterNetDetector
 
-    assert VMFTracker(threads=2).encoder.threads.threads == 2 and VMFTracker().encoder.threads.threads == 0
+    assert VMFTracker(threads=2, fold=0).encoder.threads.threads == 2
+    lazy = VMFTracker()  # the fold's encoder is loaded at reset, with the same policy
+    lazy.reset(None)
+    assert lazy.encoder.threads.threads == 0
     assert CenterNetDetector().policy.threads == 1 and CenterNetDetector(threads=0).policy.threads == 0
 
 

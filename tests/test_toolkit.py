@@ -91,7 +91,10 @@ def test_the_subclass_is_short_and_uses_no_private_name():
     assert imports <= {"__future__", "numpy", "baselines.bytetrack", "mot_bench.data.sequence", "mot_bench.toolkit"}
 
 
-def test_the_subclass_tracks_and_keeps_an_embedding_per_track(capsys):
+def test_the_subclass_tracks_and_keeps_an_embedding_per_track(capsys, monkeypatch):
+    import mot_bench.toolkit
+
+    monkeypatch.setattr(mot_bench.toolkit, "_FOLDLESS_NOTED", set())  # the note is once per process: not yet here
     dataset = walking_dataset()
     result = run_cell(dataset, Cell(None, "walk"), RunSpec.of(f"{__name__}:AppearanceByteTrack"))
     assert result.status == "ok" and result.metrics["MOTA"] > 0.8, result.error
