@@ -71,6 +71,9 @@ def test_resume_refuses_changed_settings_and_a_folder_without_state(tmp_path, ti
     with pytest.raises(CheckpointError, match="nothing to resume"):
         train_detector(DetectorSettings(**TINY), ds, learning, validation, tmp_path / "b", resume=True,
                        progress=False, log=_quiet)
+    (tmp_path / "a" / "model.pt").unlink()  # as if killed before the end: a fresh start there is refused
+    with pytest.raises(CheckpointError, match="holds an interrupted run"):
+        train_detector(DetectorSettings(**TINY), ds, learning, validation, tmp_path / "a", progress=False, log=_quiet)
     with pytest.raises(ConfigError, match="--crop"):
         DetectorSettings(crop_height=100).check()
 

@@ -42,6 +42,14 @@ def test_train_command_errors_are_one_line(cache, tmp_path, capsys):
                  "--per-identity", "2", "--threads", "1", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "nothing to resume" in err[-1]  # the fold summary line, then the error
+    # an interrupted run's folder (resume.pt, no model.pt) is not restarted over: one line, its state kept
+    (tmp_path / "x").mkdir()
+    (tmp_path / "x" / "resume.pt").write_bytes(b"state of an interrupted run")
+    assert main(["train", "--dataset", "synthetic:tiny", "--epochs", "1", "--out", str(tmp_path / "x"),
+                 "--per-identity", "2", "--threads", "1", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "holds an interrupted run" in err[-1] and "--resume" in err[-1]
+    assert (tmp_path / "x" / "resume.pt").read_bytes() == b"state of an interrupted run"
 
 
 def test_reid_scores_folds_and_guards_against_leakage(cache, tmp_path, capsys):

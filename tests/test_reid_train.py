@@ -68,6 +68,14 @@ def test_resume_refuses_changed_settings_and_missing_state(tmp_path, toy):
         train_model(_settings(epochs=2, kappa=20.0), learn, tmp_path / "r", resume=True, progress=False)
     with pytest.raises(CheckpointError, match="nothing to resume"):
         train_model(_settings(epochs=2), learn, tmp_path / "empty", resume=True, progress=False)
+    # an interrupted run (its per-epoch state, no model.pt yet) is never overwritten by a fresh start
+    (tmp_path / "r" / "model.pt").unlink()
+    state = (tmp_path / "r" / "resume.pt").read_bytes()
+    with pytest.raises(CheckpointError, match="holds an interrupted run .* continue it with --resume"):
+        train_model(_settings(epochs=2), learn, tmp_path / "r", progress=False)
+    assert (tmp_path / "r" / "resume.pt").read_bytes() == state
+    resumed = train_model(_settings(epochs=2), learn, tmp_path / "r", resume=True, progress=False, log=lambda m: None)
+    assert [h["epoch"] for h in resumed.history] == [1, 2]
 
 
 def test_arcface_trains_class_weights_and_reports_no_mean_direction(tmp_path, toy):

@@ -38,7 +38,7 @@ from mot_bench.centernet.targets import BatchTargets, encode
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.provenance import library_versions
-from mot_bench.training.checkpoint import HISTORY, RESUME, CheckpointError, load_training_state
+from mot_bench.training.checkpoint import HISTORY, RESUME, CheckpointError, load_training_state, refuse_interrupted_run
 from mot_bench.training.loop import Training, deterministic, epoch_generator, resolve_device, save_epoch_state
 
 @dataclass
@@ -127,6 +127,8 @@ def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], v
     if warning:
         log(warning)
     history: list[dict[str, Any]] = []
+    if not resume:
+        refuse_interrupted_run(out_dir)
     with deterministic(s.seed, s.threads, s.device):
         model = CenterNetSmall(s.width).to(device).to(memory_format=torch.channels_last)
         optimizer = torch.optim.Adam(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)

@@ -35,6 +35,15 @@ class CheckpointError(MotBenchError):
     """A checkpoint is missing, unreadable, of another kind or format version, or inconsistent."""
 
 
+def refuse_interrupted_run(out_dir: Path) -> None:
+    """A fresh run into a folder that holds an interrupted one would overwrite hours of per-epoch state at its
+    first epoch: refused, so that only ``--resume`` (or the user deleting it) decides. A finished run (its
+    ``model.pt`` written) may be trained again."""
+    if (out_dir / RESUME).is_file() and not (out_dir / WEIGHTS).is_file():
+        raise CheckpointError(f"{out_dir}: holds an interrupted run ({RESUME}, no {WEIGHTS}); continue it with "
+                              f"--resume, or delete {out_dir / RESUME} (or give another --out) to start afresh")
+
+
 def resolve_checkpoint_dir(path: str | Path) -> Path:
     """A checkpoint is named by its folder or by its ``model.pt``/``config.json`` file."""
     p = Path(path)

@@ -30,7 +30,8 @@ from tqdm import tqdm
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.training.checkpoint import (
-    HISTORY, RESUME, STATE_FORMAT, STATE_FORMAT_VERSION, CheckpointError, load_training_state, save_training_state,
+    HISTORY, RESUME, STATE_FORMAT, STATE_FORMAT_VERSION, CheckpointError, load_training_state, refuse_interrupted_run,
+    save_training_state,
 )
 
 Log = Callable[[str], None]
@@ -116,6 +117,8 @@ def fit(
     value of a key that an older ``resume.pt`` predates).
     """
     history: list[dict[str, Any]] = []
+    if not resume:
+        refuse_interrupted_run(out_dir)
     with deterministic(seed, threads, device):
         training = build(resolve_device(device))
         start_epoch = 0
