@@ -6,7 +6,7 @@ building blocks of :mod:`mot_bench.toolkit` (no private name, no copied code). F
 the appearance cost 1 - cos counts only where it is below ``appearance_thresh`` and the boxes overlap, IoU cost
 below ``proximity_thresh``; the pair's cost is the smaller of the two) and ``weighted`` (``appearance_weight`` x
 appearance + the rest x IoU cost, the appearance cost gated the same way). How the defaults were chosen, on fold 0's
-validation split only: docs/thesis-comparison.md.
+validation split only (every setting tried): docs/bytetrack-vmf-validation.md.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ class ByteTrackVMFTracker(ByteTrackTracker):
 
     Parameters beyond ByteTrack's: ``encoder`` (a committed tracking encoder, "vmf", of the fold the sequence is
     played in, or a checkpoint folder), ``fusion`` (min | weighted), ``appearance_weight`` (weighted only),
-    ``appearance_thresh`` (0.25) and ``proximity_thresh`` (0.5) gate the appearance cost, ``ema`` (0.9: a track's
+    ``appearance_thresh`` (0.2; BoT-SORT's is 0.25) and ``proximity_thresh`` (0.5) gate the appearance cost, ``ema`` (0.9: a track's
     embedding moves by 1 - ema towards each matched detection's), ``embedding_cache`` (a folder: keep the
     embeddings of a sweep's identical detections), ``threads`` (the encoder's thread policy; 0 adapts).
     """
@@ -34,7 +34,7 @@ class ByteTrackVMFTracker(ByteTrackTracker):
 
     def __init__(self, track_thresh: float = 0.5, low_thresh: float = 0.1, match_thresh: float = 0.8,
                  track_buffer: int = 30, fuse_score: bool = True, encoder: str = "vmf", fusion: str = "min",
-                 appearance_weight: float = 0.5, appearance_thresh: float = 0.25, proximity_thresh: float = 0.5,
+                 appearance_weight: float = 0.5, appearance_thresh: float = 0.2, proximity_thresh: float = 0.5,
                  ema: float = 0.9, embedding_cache: str = "", threads: int = 0) -> None:
         if fusion not in FUSIONS or not 0.0 <= appearance_weight <= 1.0 or not 0.0 <= ema < 1.0:
             raise ValueError(f"fusion must be one of {', '.join(FUSIONS)}, appearance_weight in [0, 1], ema in [0, 1)")

@@ -16,40 +16,16 @@ WORK are reused (`mot-bench run` resumes a run of the same configuration). About
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
-import subprocess
-import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-CHECKPOINT = HERE.parent / "mot_bench" / "models" / "detector" / "centernet" / "fold0"
+from fold0_validation import CHECKPOINT, HERE, SPLIT, detect_boxes, mot_bench, track
+
 PREVIOUS_THRESHOLD = 0.3  # the board's threshold on the 24-epoch detector's boxes
-SPLIT = ["--split", "validation", "--fold", "0"]
 THRESHOLDS = [0.2, 0.25, 0.28, 0.3, 0.32, 0.35, 0.38, 0.4, 0.45, 0.5]  # the F1 grid
 SIGMA_H = [0.4, 0.5, 0.6, 0.8]  # V-IOU: the grid and the default
 TRACK_THRESH = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5]  # ByteTrack on all boxes: the grid and the default
 TRACKTOR_SIGMA = [0.2, 0.3, 0.4, 0.5]  # Tracktor sigma_active = sigma_new
-
-
-def mot_bench(*args: str) -> str:
-    done = subprocess.run(["mot-bench", *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-        sys.exit(f"detector_validation: mot-bench {' '.join(args)} failed (exit {done.returncode}): {last}")
-    return done.stdout
-
-
-def detect_boxes(work: Path) -> Path:
-    """The checkpoint's boxes on the split (detected once), as det files replayable with --detector file."""
-    out = work / "boxes"
-    stamp = out / "checkpoint.sha256"  # boxes of another checkpoint must not be reused
-    digest = hashlib.sha256((CHECKPOINT / "model.pt").read_bytes()).hexdigest()
-    if not (out / "metrics.json").is_file() or not stamp.is_file() or stamp.read_text() != digest:
-        mot_bench("detect", "--detector", "centernet", "--detector-param", f"model={CHECKPOINT}", *SPLIT,
-                  "--output", str(out), "--no-progress")
-        stamp.write_text(digest)
-    return out / "fold0"
 
 
 def f1_rows(boxes: Path) -> list[tuple[float, float, float, float]]:
@@ -60,12 +36,6 @@ def f1_rows(boxes: Path) -> list[tuple[float, float, float, float]]:
         p, r = d["Precision"], d["Recall"]
         rows.append((t, p, r, 2 * p * r / (p + r)))
     return rows
-
-
-def track(work: Path, name: str, *args: str) -> dict[str, float]:
-    out = work / "runs" / name
-    mot_bench("run", *SPLIT, *args, "--quiet", "--output", str(out))
-    return json.loads((out / "metrics.json").read_text())["combined"]
 
 
 def main() -> None:
