@@ -211,6 +211,25 @@ def test_the_exported_detector_on_real_footage_warns_once(mot15_root, tmp_path, 
     assert "applied to video:" in said[0] and "far lower AP" in said[0]
 
 
+def test_a_trackers_encoder_on_real_footage_is_said_as_an_encoder(mot15_root, tmp_path, capsys):
+    """The vMF tracker's synthetic-trained encoder on three real PETS09-S2L1 frames: the warning speaks of its
+    embeddings, not of a detector's boxes (which this run's HOG detector has no fingerprint for)."""
+    from mot_bench.data.video import VideoFrames
+
+    clip = tmp_path / "pets"
+    clip.mkdir()
+    source = VideoFrames(mot15_root / "PETS09-S2L1" / "vtest.avi")
+    import cv2
+
+    for k in range(1, 4):
+        cv2.imwrite(str(clip / f"{k:06d}.jpg"), cv2.cvtColor(source[k], cv2.COLOR_RGB2BGR))
+    data, err = run(capsys, "--tracker", "vmf", "--dataset", f"video:{clip}", "--detector", "hog",
+                    "-o", str(tmp_path / "out"))
+    said = [line for line in err.splitlines() if "learned from synthetic" in line]
+    assert len(said) == 1 and said[0].startswith("mot-bench: warning: tracker 'vmf':")
+    assert "appearance embeddings" in said[0] and "AP" not in said[0]
+
+
 def test_a_learned_detector_on_its_own_kind_of_data_says_nothing(tmp_path, capsys):
     data, err = run(capsys, "--tracker", "sort", "--dataset", TINY, "--detector", "centernet", "-o", str(tmp_path / "o"))
     assert data["warnings"] == [] and "learned from" not in err

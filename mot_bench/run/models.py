@@ -18,10 +18,15 @@ from typing import Any
 from mot_bench.data.fingerprint import domain_mismatch, identity_mismatch
 from mot_bench.data.sequence import Dataset
 
-#: what a model that learned from rendered frames does on real footage (measured: the committed ``centernet``
-#: on PETS09-S2L1, docs/thesis-comparison.md), said with the domain warning
-EXPECT_ON_OTHER_DATA = ("expect boxes on background clutter and a far lower AP than on its own kind of data (the "
-                        "committed synthetic-trained centernet on PETS09-S2L1: AP@0.5 24.6 %, precision 3.4 %)")
+#: what a model that learned from rendered frames does on real footage, said with the domain warning, per plug-in
+#: kind: a detector's boxes (measured: the committed ``centernet`` on PETS09-S2L1, docs/thesis-comparison.md), a
+#: tracker's appearance model (its embeddings of people it never saw the like of)
+EXPECT_ON_OTHER_DATA = {
+    "detectors": "expect boxes on background clutter and a far lower AP than on its own kind of data (the committed "
+                 "synthetic-trained centernet on PETS09-S2L1: AP@0.5 24.6 %, precision 3.4 %)",
+    "trackers": "its appearance embeddings are of another kind of people than these; read its numbers as those of "
+                "an encoder that never saw such footage",
+}
 
 
 def training_fingerprint(instance: Any) -> dict[str, Any] | None:
@@ -51,7 +56,8 @@ def model_warnings(instances: list[tuple[str, str, Any]], dataset: Dataset) -> l
         trained = training_fingerprint(instance)
         domain = domain_mismatch(trained, dataset)
         if domain is not None:
-            out.append(f"{what}: {domain}; {EXPECT_ON_OTHER_DATA}")
+            expect = EXPECT_ON_OTHER_DATA.get(kind)
+            out.append(f"{what}: {domain}" + (f"; {expect}" if expect else ""))
         if kind == "trackers" and trained is not None and _has_gallery(instance) and has_identity_gallery(dataset):
             people = identity_mismatch(trained, dataset)
             if people is not None:
