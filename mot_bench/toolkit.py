@@ -113,7 +113,8 @@ def embed_boxes(encoder: Any, frame: np.ndarray, boxes: np.ndarray, cache: "Embe
                 where: tuple[str, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(N, D)`` float64 unit embeddings of ``boxes`` (``x y w h``) cropped from ``frame`` in one batch, and the
     ``(N,)`` usable mask (:func:`usable_boxes`; unusable rows are zero). With a ``cache`` and ``where`` (sequence
-    name, frame number) the batch is read back when the same encoder embedded the same boxes of that frame before."""
+    name, frame number) the batch is read back when the same encoder embedded the same boxes of the same pixels
+    before."""
     from mot_bench.data.patches import crop_patch
 
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
@@ -122,51 +123,62 @@ def embed_boxes(encoder: Any, frame: np.ndarray, boxes: np.ndarray, cache: "Embe
     if not usable.any():
         return out, usable
     kept = b[usable]
-    found = cache.get(encoder, where, kept) if cache is not None and where is not None else None
+    found = cache.get(encoder, where, frame, kept) if cache is not None and where is not None else None
     if found is None:
         found = encoder.embed(np.stack([crop_patch(frame, box) for box in kept])).astype(np.float64)
         if cache is not None and where is not None:
-            cache.put(encoder, where, kept, found)
+            cache.put(encoder, where, frame, kept, found)
     out[usable] = found
     return out, usable
 
 
 class EmbeddingCache:
-    """Embeddings kept on disk by (encoder weights' digest, sequence, frame, the frame's boxes), for a parameter
-    sweep that embeds the same detections again: a hit returns the very array computed before (a batch's
-    embeddings depend on the whole batch, so the key is the frame's whole box set, and the numbers stay identical).
-    Files: ``DIR/<encoder digest>/<sequence>/<frame>-<boxes digest>.npy``, written atomically."""
+    """Embeddings kept on disk by (encoder weights' digest, the frame's pixels, its boxes), for a parameter sweep
+    that embeds the same detections again: a hit returns the very array computed before (a batch's embeddings
+    depend on the whole batch, so the key is the frame's whole box set, and the numbers stay identical). An edited
+    video or another checkpoint is a miss, never an old embedding. An encoder with no weights file (built in memory)
+    has nothing to key it by: it is not cached. Files:
+    ``DIR/<encoder digest>/<sequence>/<frame>-<pixels and boxes digest>.npy``, written atomically."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
-        self._digests: dict[int, str] = {}
+        self._digests: dict[int, str | None] = {}
         self.hits = self.misses = 0
 
-    def _encoder_digest(self, encoder: Any) -> str:
+    def _encoder_digest(self, encoder: Any) -> str | None:
         key = id(encoder)
         if key not in self._digests:
             from mot_bench.provenance import path_digest
 
             weights = getattr(encoder, "weights_file", None)
-            self._digests[key] = path_digest(weights) if weights is not None else f"memory-{key}"
+            self._digests[key] = path_digest(weights) if weights is not None else None
         return self._digests[key]
 
-    def _path(self, encoder: Any, where: tuple[str, int], boxes: np.ndarray) -> Path:
-        digest = hashlib.sha256(np.ascontiguousarray(boxes, dtype=np.float64).tobytes()).hexdigest()[:16]
-        sequence, frame = where
-        return self.folder / self._encoder_digest(encoder) / str(sequence) / f"{int(frame)}-{digest}.npy"
+    def _path(self, encoder: Any, where: tuple[str, int], frame: np.ndarray, boxes: np.ndarray) -> Path | None:
+        weights = self._encoder_digest(encoder)
+        if weights is None:
+            return None
+        h = hashlib.sha256(np.ascontiguousarray(boxes, dtype=np.float64).tobytes())
+        h.update(str(frame.shape).encode() + b"\0" + np.ascontiguousarray(frame).tobytes())
+        sequence, number = where
+        return self.folder / weights / str(sequence) / f"{int(number)}-{h.hexdigest()[:24]}.npy"
 
-    def get(self, encoder: Any, where: tuple[str, int], boxes: np.ndarray) -> np.ndarray | None:
-        path = self._path(encoder, where, boxes)
-        if not path.is_file():
+    def get(self, encoder: Any, where: tuple[str, int], frame: np.ndarray, boxes: np.ndarray) -> np.ndarray | None:
+        """The embeddings ``encoder`` gave ``boxes`` of this ``frame`` (sequence name, frame number) before, or None."""
+        path = self._path(encoder, where, frame, boxes)
+        if path is None or not path.is_file():
             self.misses += 1
             return None
         self.hits += 1
         return np.load(path)
 
-    def put(self, encoder: Any, where: tuple[str, int], boxes: np.ndarray, embeddings: np.ndarray) -> None:
+    def put(self, encoder: Any, where: tuple[str, int], frame: np.ndarray, boxes: np.ndarray,
+            embeddings: np.ndarray) -> None:
         import io
 
+        path = self._path(encoder, where, frame, boxes)
+        if path is None:
+            return
         buffer = io.BytesIO()
         np.save(buffer, np.ascontiguousarray(embeddings, dtype=np.float64))
-        write_bytes_atomic(self._path(encoder, where, boxes), buffer.getvalue())
+        write_bytes_atomic(path, buffer.getvalue())

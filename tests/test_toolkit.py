@@ -185,6 +185,11 @@ def test_the_embedding_cache_returns_the_same_numbers(tmp_path):
     assert cache.misses == 2 and len(list((tmp_path / "cache").rglob("*.npy"))) == 2
     other = EmbeddingCache(tmp_path / "cache")  # a fresh process's cache reads the same file back
     assert np.array_equal(embed_boxes(encoder, frame, boxes, other, ("seq", 1))[0], first) and other.hits == 1
+    edited = frame.copy()  # the user edits the video: the same sequence, frame and boxes are embedded again
+    edited[15:40, 12:28] = 0
+    fresh, _ = embed_boxes(encoder, edited, boxes, other, ("seq", 1))
+    assert other.misses == 1 and np.array_equal(fresh, embed_boxes(encoder, edited, boxes)[0])
+    assert not np.array_equal(fresh[0], first[0])
 
 
 def test_encoder_path_per_protocol_and_its_errors():
