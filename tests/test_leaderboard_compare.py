@@ -103,3 +103,17 @@ def test_the_board_marks_rows_level_with_the_top_row():
     lines = {ln.split(" |")[0].strip("| "): ln for ln in text.splitlines() if ln.startswith("| ")}
     assert "Near ≈" in lines and "Far" in lines and "Single" in lines and "Top" in lines  # 1 fold: not tested
     assert "≈: not significantly different from Top (the top row over at least two folds) on MOTA" in text
+
+
+def test_the_board_shows_tracker_fps_and_says_what_it_is():
+    fast = {**row("Fast", {"MOTA": [0.80, 0.82]}), "speed": {"tracker_fps": 1590.6, "detector_fps": 3900.0}}
+    old = row("Old", {"MOTA": [0.70, 0.71]})  # made before speeds were recorded
+    text = render_markdown({"task": "tracking", "benchmark": "synthetic", "protocol": "pdestre-v1", "rows": [old, fast]})
+    head = next(ln for ln in text.splitlines() if ln.startswith("| method"))
+    assert head.endswith("| fps |")
+    assert any(ln.startswith("| Fast |") and ln.endswith("| 1591 |") for ln in text.splitlines())
+    assert any(ln.startswith("| Old |") and ln.endswith("| - |") for ln in text.splitlines())
+    assert "fps: the tracker's own `update()` frames per second" in text and "never part of `--check`" in text
+    assert '"-": a row made before speeds were recorded' in text
+    bare = render_markdown({"task": "tracking", "benchmark": "synthetic", "protocol": "pdestre-v1", "rows": [old]})
+    assert "fps" not in bare

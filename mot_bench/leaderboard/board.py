@@ -422,8 +422,17 @@ def render_markdown(data: dict[str, Any]) -> str:
         "|" + "|".join("---" for _ in head) + "|",
     ]
     lines += ["| " + " | ".join(row) + " |" for row in body]
-    note = _level_note(data, head, body)
-    return "\n".join(lines + ([""] + note[:1] if note else [])) + "\n"
+    notes = _level_note(data, head, body)[:1] + _fps_note(head, body)
+    return "\n".join(lines + [line for note in notes for line in ("", note)]) + "\n"
+
+
+def _fps_note(head: list[str], body: list[list[str]]) -> list[str]:
+    if "fps" not in head:
+        return []
+    missing = " (\"-\": a row made before speeds were recorded)" if any(row[-1] == "-" for row in body) else ""
+    return ["fps: the tracker's own `update()` frames per second over the row's folds (decoding, detection and "
+            "scoring excluded), measured when the row was made by `--update` on that machine and its `--workers`; "
+            f"machine-dependent, so never part of `--check`{missing}."]
 
 
 def render_terminal(data: dict[str, Any]) -> str:
