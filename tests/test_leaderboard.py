@@ -262,3 +262,55 @@ def test_relative_model_paths_are_the_boards_parents_from_any_folder(tmp_path, c
     capsys.readouterr()
     assert main(["leaderboard", "--check", "--leaderboard", str(board)]) == 0
     assert Path.cwd() == elsewhere  # the current folder is given back
+
+
+class FailsOnFold3:
+    """IOU-like plug-in that fails its cells of fold 3 while a flag file exists (an interrupted, failed update)."""
+
+    uses_fold = True
+    flag: Path | None = None
+
+    def __init__(self) -> None:
+        from baselines.iou import IOUTracker
+
+        self.inner, self.fold = IOUTracker(), None
+
+    def reset(self, info):
+        self.fold = info.fold
+        self.inner.reset(info)
+
+    def update(self, detections, frame=None):
+        if self.fold == 3 and FailsOnFold3.flag is not None and FailsOnFold3.flag.exists():
+            raise RuntimeError("interrupted")
+        return self.inner.update(detections, frame)
+
+    def finish(self):
+        return self.inner.finish()
+
+
+def test_an_interrupted_update_resumes_its_finished_cells(tmp_path, capsys, monkeypatch):
+    """A failed --update keeps its work folder under the cache; the next one reuses the finished cells (same keys)
+    and writes the row a full run writes; then the folder is gone."""
+    monkeypatch.setenv("MOT_BENCH_CACHE", str(tmp_path / "cache"))
+    flag = tmp_path / "fail"
+    flag.touch()
+    monkeypatch.setattr(FailsOnFold3, "flag", flag)
+    board = tmp_path / "board"
+    board.mkdir()
+    decl = {"method": "flaky", "tracker": f"{__name__}:FailsOnFold3", "detector": "oracle", "folds": "all",
+            "check_folds": [0], "tolerance": 0.0}
+    (board / "methods.json").write_text(json.dumps({"benchmark": "synthetic:tiny", "tasks": {"tracking": [decl]}}))
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) != 0
+    kept = list((tmp_path / "cache" / "leaderboard-runs").iterdir())
+    assert len(kept) == 1 and list((kept[0] / "cells").glob("fold0__*.json"))
+    capsys.readouterr()
+    flag.unlink()
+    assert main(["leaderboard", "--update", "--leaderboard", str(board)]) == 0
+    assert "flaky: resuming the interrupted update in" in capsys.readouterr().err and not kept[0].exists()
+    resumed = json.loads((board / "synthetic-tiny" / "pdestre-v1" / "tracking.json").read_text())["rows"][0]
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    (fresh / "methods.json").write_text((board / "methods.json").read_text())
+    assert main(["leaderboard", "--update", "--leaderboard", str(fresh)]) == 0
+    again = json.loads((fresh / "synthetic-tiny" / "pdestre-v1" / "tracking.json").read_text())["rows"][0]
+    assert resumed["folds"] == again["folds"] and resumed["metrics"] == again["metrics"]

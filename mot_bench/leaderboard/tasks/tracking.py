@@ -13,8 +13,10 @@ provenance the SHA-256 of the weights that made each fold's boxes.
 """
 from __future__ import annotations
 
+import hashlib
 import json
-import tempfile
+import re
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -38,14 +40,21 @@ def run(decl: TrackingDeclaration, benchmark: str, folds: str, executor: Executo
         root = cached_detections(benchmark, replay.detector, list(replay.params), fold_numbers, decl.seed, executor)
         detector = "file"
         detector_params = {"path": str(root), **({"min_score": replay.min_score} if replay.min_score is not None else {})}
-    with tempfile.TemporaryDirectory(prefix="mot-bench-board-") as tmp:
-        outcome = execute_run(
-            RunRequest(tracker=decl.tracker, tracker_params=dict(decl.tracker_params), detector=detector,
-                       detector_params=detector_params, dataset=benchmark, split="test", fold=folds, seed=decl.seed,
-                       workers=executor.workers, executor=executor.kind, address=executor.address, output=tmp),
-            progress=False,
-        )
+    work = work_folder(decl, benchmark, folds)
+    if (work / "cells").is_dir():
+        from mot_bench.progress import note
+
+        note(f"{decl.method}: resuming the interrupted update in {work} (its finished cells are reused while their "
+             "code, models, data and configuration are unchanged)")
+    outcome = execute_run(
+        RunRequest(tracker=decl.tracker, tracker_params=dict(decl.tracker_params), detector=detector,
+                   detector_params=detector_params, dataset=benchmark, split="test", fold=folds, seed=decl.seed,
+                   workers=executor.workers, executor=executor.kind, address=executor.address, output=str(work)),
+        progress=False,
+    )
     failed = outcome.failed_cells()
+    if not failed:
+        shutil.rmtree(work, ignore_errors=True)  # done: the next --update plays every cell again
     if failed:
         raise ConfigError(f"method {decl.method!r}: {len(failed)} sequence(s) failed, e.g. "
                           f"{failed[0].cell.key}: {failed[0].error}")
@@ -63,6 +72,20 @@ def run(decl: TrackingDeclaration, benchmark: str, folds: str, executor: Executo
     speed = (outcome.metrics.get("speed") or {}).get("combined")
     return TaskResult(per_fold, config, provenance,
                       {k: speed[k] for k in ("tracker_fps", "detector_fps")} if speed else None)
+
+
+def work_folder(decl: TrackingDeclaration, benchmark: str, folds: str) -> Path:
+    """Where a method's run is played: one folder per (benchmark, declaration, folds) under the cache
+    (``$MOT_BENCH_CACHE/leaderboard-runs``), kept when the update is interrupted or a cell fails, so that the next
+    ``--update`` of the method resumes its finished cells (reused only while their keys hold: the same code, models,
+    data and configuration, :mod:`mot_bench.run.provenance`) instead of playing hours of cells again; removed once
+    the row is written."""
+    from mot_bench.data.cache import default_cache_dir
+
+    what = json.dumps({"benchmark": benchmark, "folds": folds, "declaration": dict(decl.raw)}, sort_keys=True,
+                      default=str)
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", decl.method)[:40]
+    return default_cache_dir() / "leaderboard-runs" / f"{name}-{hashlib.sha256(what.encode()).hexdigest()[:16]}"
 
 
 def replayed_weights(root: Path, folds: list[int]) -> dict[str, Any]:
