@@ -186,6 +186,20 @@ def test_a_video_without_ground_truth_says_what_it_made(tmp_path, capsys):
     assert data["scored"] is False and data["frames"] == 12 and len(data["files"]) == 2 and "MOTA" not in data
 
 
+def pets_clip(mot15_root: Path, tmp_path: Path) -> Path:
+    """Three real frames of PETS09-S2L1's video as an image folder (a ``video:`` dataset without ground truth)."""
+    import cv2
+
+    from mot_bench.data.video import VideoFrames
+
+    clip = tmp_path / "pets"
+    clip.mkdir()
+    source = VideoFrames(mot15_root / "PETS09-S2L1" / "vtest.avi")
+    for k in range(1, 4):
+        cv2.imwrite(str(clip / f"{k:06d}.jpg"), cv2.cvtColor(source[k], cv2.COLOR_RGB2BGR))
+    return clip
+
+
 def test_the_exported_detector_on_real_footage_warns_once(mot15_root, tmp_path, capsys):
     """The README's own example (export, then --detector onnx on your video) on PETS09-S2L1's real video: the
     export carries its training data's fingerprint, so the run says in one line that it learned from rendered
@@ -195,15 +209,7 @@ def test_the_exported_detector_on_real_footage_warns_once(mot15_root, tmp_path, 
     model = tmp_path / "det.onnx"
     assert main(["export", "--fold", "0", "--out", str(model), "--no-check"]) == 0
     capsys.readouterr()
-    from mot_bench.data.video import VideoFrames
-
-    clip = tmp_path / "pets"
-    clip.mkdir()
-    source = VideoFrames(mot15_root / "PETS09-S2L1" / "vtest.avi")
-    import cv2
-
-    for k in range(1, 4):
-        cv2.imwrite(str(clip / f"{k:06d}.jpg"), cv2.cvtColor(source[k], cv2.COLOR_RGB2BGR))
+    clip = pets_clip(mot15_root, tmp_path)
     data, err = run(capsys, "--tracker", "sort", "--dataset", f"video:{clip}", "--detector", "onnx",
                     "--detector-param", f"model={model}", "-o", str(tmp_path / "out"))
     said = [line for line in err.splitlines() if "learned from synthetic" in line]
@@ -214,15 +220,7 @@ def test_the_exported_detector_on_real_footage_warns_once(mot15_root, tmp_path, 
 def test_a_trackers_encoder_on_real_footage_is_said_as_an_encoder(mot15_root, tmp_path, capsys):
     """The vMF tracker's synthetic-trained encoder on three real PETS09-S2L1 frames: the warning speaks of its
     embeddings, not of a detector's boxes (which this run's HOG detector has no fingerprint for)."""
-    from mot_bench.data.video import VideoFrames
-
-    clip = tmp_path / "pets"
-    clip.mkdir()
-    source = VideoFrames(mot15_root / "PETS09-S2L1" / "vtest.avi")
-    import cv2
-
-    for k in range(1, 4):
-        cv2.imwrite(str(clip / f"{k:06d}.jpg"), cv2.cvtColor(source[k], cv2.COLOR_RGB2BGR))
+    clip = pets_clip(mot15_root, tmp_path)
     data, err = run(capsys, "--tracker", "vmf", "--dataset", f"video:{clip}", "--detector", "hog",
                     "-o", str(tmp_path / "out"))
     said = [line for line in err.splitlines() if "learned from synthetic" in line]
