@@ -153,16 +153,30 @@ def ray_map(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1, addre
     try:
         remote = ray.remote(num_cpus=max(int(cpus), 1), num_gpus=gpus, max_retries=RETRIES)(_with_threads)
         refs = [remote.remote(fn, int(cpus), *job) for job in jobs]
+        received = 0
         try:
             for ref in refs:
-                yield ray.get(ref)
+                result = ray.get(ref)
+                received += 1
+                yield result
         except BaseException:
-            for ref in refs:  # Ctrl-C or a failed job: the tasks not yet run are cancelled, not waited for
-                ray.cancel(ref, force=False)
+            _cancel_unfinished(ray, refs[received:])
             raise
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _cancel_unfinished(ray: Any, refs: Sequence[Any]) -> None:
+    """Ctrl-C, a failed job or a caller that stops reading: the tasks not yet finished are cancelled, not waited
+    for. Never a finished one: Ray 2.61 aborts the driver (``Check failed: it != submissible_tasks_.end()`` in
+    ``task_manager.cc``) when a cancel races the reply of a task that is completing, as it did in CI when a
+    generator left after its last result was closed and cancelled every task."""
+    if not refs:
+        return
+    _, unfinished = ray.wait(list(refs), num_returns=len(refs), timeout=0)
+    for ref in unfinished:
+        ray.cancel(ref, force=False)
 
 
 def _with_threads(fn: Callable[..., T], cpus: int, *job: Any) -> T:

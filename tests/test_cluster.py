@@ -27,7 +27,8 @@ def mot_bench(*args: str, timeout: float = 600, check: bool = True) -> subproces
     proc = subprocess.run([sys.executable, "-m", "mot_bench", *args], capture_output=True, text=True, timeout=timeout,
                           env=ENV, check=False)
     if check:
-        assert proc.returncode == 0, proc.stderr[-2000:]
+        # the head too: a Ray abort prints its cause first, then a long C++ stack
+        assert proc.returncode == 0, proc.stderr[:1500] + "\n...\n" + proc.stderr[-1500:]
     return proc
 
 

@@ -54,3 +54,25 @@ def test_map_jobs_keeps_order_and_raises_a_jobs_error():
     assert list(map_jobs(_square_unless_two, jobs, workers=2)) == [25, 1, 16, 9] == list(map_jobs(_square_unless_two, jobs))
     with pytest.raises(ConfigError, match="job 2 is bad"):  # the worker's MotBenchError, as sequentially
         list(map_jobs(_square_unless_two, [(1,), (2,), (3,)], workers=2))
+
+
+def test_a_ray_map_left_early_cancels_only_its_unfinished_tasks(monkeypatch):
+    """Closing the results before their end (a caller that stops reading, Ctrl-C) cancels the tasks not finished
+    and never a finished one: Ray 2.61 aborts the driver when a cancel races a completing task's reply (a ``zip``
+    over the results once closed the generator after its last result and cancelled every task: CI's crash)."""
+    ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
+    import time
+
+    from mot_bench.parallel import ray_map
+
+    cancelled: list = []
+    real_cancel = ray.cancel
+    monkeypatch.setattr(ray, "cancel", lambda ref, **kw: (cancelled.append(ref), real_cancel(ref, **kw)))
+    read_to_the_end = ray_map(time.sleep, [(0,), (0,)])
+    assert [r for _, r in zip(range(2), read_to_the_end)] == [None, None]
+    read_to_the_end.close()  # what a zip whose first iterable ended first leaves to the garbage collector
+    assert cancelled == [] and not ray.is_initialized()
+    left_early = ray_map(time.sleep, [(0,), (600,)])
+    assert next(left_early) is None
+    left_early.close()
+    assert len(cancelled) == 1 and not ray.is_initialized()  # the 600 s task, cancelled, not waited for

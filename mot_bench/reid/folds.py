@@ -126,7 +126,7 @@ def evaluate_folds(ref: str, dataset_spec: "str | Dataset", fold_text: str | Non
     results: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
     if keep_going:
-        for k, (result, reason) in zip(folds, executor.map(guarded, [(score_fold, *job) for job in jobs])):
+        for k, (result, reason) in zip(folds, executor.map(guarded, [(score_fold, *job) for job in jobs]), strict=True):
             if result is None:
                 failed.append(failure("fold", k, str(reason)))
             else:

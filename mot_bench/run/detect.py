@@ -112,7 +112,7 @@ def detect_folds(dataset: Dataset, detector: str, params: list[str], folds: list
     order = [(f, name) for f in folds for name in select_sequences(dataset, split, f)]
     jobs = [(dataset.spec, detector, list(params), f, name, seed) for f, name in order]
     per_fold: dict[int | None, FoldDetections] = {f: FoldDetections(f, {}, 0, 0.0) for f in folds}
-    for (f, name), (found, n, t) in zip(order, executor.map(detect_job, jobs)):
+    for (f, name), (found, n, t) in zip(order, executor.map(detect_job, jobs), strict=True):
         result = per_fold[f]
         result.detections[name] = found
         result.frames, result.seconds = result.frames + n, result.seconds + t

@@ -59,6 +59,6 @@ def run(decl: DetectionDeclaration, benchmark: str, folds: str, executor: Execut
     detector, params = decl.detector, list(decl.detector_params)
     root = cached_detections(benchmark, detector, params, [int(f) for f in chosen if f is not None], decl.seed, executor)
     jobs = [(benchmark, detector, params, f, decl.seed, str(root)) for f in chosen]
-    per_fold = {str(f): values for f, values in zip(chosen, executor.map(_score_fold, jobs))}
+    per_fold = {str(f): values for f, values in zip(chosen, executor.map(_score_fold, jobs), strict=True)}
     config = {"detector": detector, "detector_params": params, "dataset": benchmark, "split": "test", "seed": decl.seed}
     return TaskResult(per_fold, config)
