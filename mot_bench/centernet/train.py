@@ -1,6 +1,6 @@
 """Training the centre-heatmap detector on a tracking fold's learning videos, validated every epoch.
 
-Follows the re-ID trainers' conventions (:mod:`mot_bench.reid.train`, whose helpers it reuses): torch seeded
+Runs on the loop every trainer shares (:func:`mot_bench.training.loop.fit`), as the re-ID ones do: torch seeded
 and deterministic kernels on a fixed thread count (recorded; another thread count may give other weights),
 every random draw from a generator seeded by (seed, epoch, sample), and after every epoch ``resume.pt``
 (weights, optimiser, scheduler, RNG, history) + ``history.json``, so ``--resume`` after Ctrl-C or a kill
@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -38,19 +38,8 @@ from mot_bench.centernet.targets import BatchTargets, encode
 from mot_bench.errors import ConfigError
 from mot_bench.io import write_json_atomic
 from mot_bench.provenance import library_versions
-from mot_bench.training.checkpoint import HISTORY, RESUME, CheckpointError, load_training_state, refuse_interrupted_run
-from mot_bench.training.loop import Training, deterministic, epoch_generator, resolve_device, save_epoch_state
-
-@dataclass
-class DetectorTrainResult:
-    model: CenterNetSmall
-    config: dict[str, Any]
-    history: list[dict[str, Any]] = field(default_factory=list)
-
-
-def _stderr(message: str) -> None:
-    tqdm.write(message, file=sys.stderr)
-
+from mot_bench.training.checkpoint import HISTORY
+from mot_bench.training.loop import Log, Training, TrainResult, epoch_generator, fit, resolve_device, stderr_log
 
 def native_bfloat16() -> bool:
     """Whether oneDNN runs bfloat16 natively on this CPU (AVX512-BF16 or AMX). Without it, bf16 autocast is
@@ -107,8 +96,10 @@ class Validation:
 
 def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], validation: list[str] | None,
                    out_dir: str | Path, resume: bool = False, extra_config: dict[str, Any] | None = None,
-                   progress: bool = True, log: Callable[[str], None] = _stderr) -> DetectorTrainResult:
-    """Train; ``resume.pt`` + ``history.json`` every epoch, ``model.pt`` (best epoch) + ``config.json`` at the end."""
+                   progress: bool = True, log: Log = stderr_log) -> TrainResult:
+    """Train on :func:`mot_bench.training.loop.fit` (the loop, determinism, ``resume.pt`` + ``history.json`` every
+    epoch, the exact resume); this trainer adds the detector's epoch, its EMA weights (carried in ``resume.pt``),
+    ``best.pt`` whenever the validation AP is the best so far, and ``model.pt`` (best epoch) + ``config.json``."""
     s.check()
     out_dir = Path(out_dir)
     if not learning:
@@ -122,65 +113,45 @@ def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], v
         "schedule": "Adam; lr x lr_gamma every lr_step epochs (StepLR)",
     }
     val = Validation(dataset, list(validation), s.val_step) if validation else None
-    device = resolve_device(s.device)
-    warning = bf16_warning(s, device)
+    warning = bf16_warning(s, resolve_device(s.device))
     if warning:
         log(warning)
-    history: list[dict[str, Any]] = []
-    if not resume:
-        refuse_interrupted_run(out_dir)
-    with deterministic(s.seed, s.threads, s.device):
+
+    built: list[Training] = []
+
+    def build(device: torch.device) -> Training:
         model = CenterNetSmall(s.width).to(device).to(memory_format=torch.channels_last)
         optimizer = torch.optim.Adam(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
         scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=s.lr_step, gamma=s.lr_gamma)
-        ema = WeightAverage(model) if s.ema else None
-        extra = {"ema": ema} if ema is not None else {}
-        start = 0
-        if resume:
-            start, history = _restore(out_dir, config, model, optimizer, scheduler, extra)
-            log(f"resuming {out_dir / RESUME} after epoch {start}")
-        kept = ema.model if ema is not None else model  # the weights validated and kept
-        for epoch in range(start, s.epochs):
-            record = _run_epoch(model, optimizer, scheduler, s, dataset, learning, epoch, val, progress, log, ema)
-            history.append(record)
-            if val is not None and record["AP"] >= max(h["AP"] for h in history):  # ties: the later epoch
-                save_weights(out_dir / BEST, kept)
-            save_epoch_state(out_dir, config, Training(model, optimizer, scheduler, extra), epoch, history,
-                             RESUME_KEYS)
-    return _finish(out_dir, kept, config, history, val is not None)
+        built.append(Training(model, optimizer, scheduler, {"ema": WeightAverage(model)} if s.ema else {}))
+        return built[0]
 
+    def kept() -> torch.nn.Module:
+        """The weights validated and kept: the EMA's when there is one."""
+        ema = built[0].extra.get("ema")
+        return ema.model if ema is not None else built[0].model
 
-def _restore(out_dir: Path, config: dict[str, Any], model: torch.nn.Module, optimizer: torch.optim.Optimizer,
-             scheduler: Any, extra: dict[str, Any]) -> tuple[int, list[dict[str, Any]]]:
-    import json
+    def run_epoch(training: Training, epoch: int) -> dict[str, Any]:
+        return _run_epoch(training.model, training.optimizer, training.scheduler, s, dataset, learning, epoch, val,
+                          progress, log, training.extra.get("ema"))
 
-    if not (out_dir / RESUME).is_file():
-        raise CheckpointError(f"{out_dir / RESUME}: nothing to resume (no per-epoch state); run without --resume")
-    state = load_training_state(out_dir)
-    saved = state.get("settings", {})
-    for key in RESUME_KEYS:
-        if saved.get(key) != config.get(key):
-            raise CheckpointError(f"{out_dir / RESUME}: cannot resume, {key} was {saved.get(key)!r:.40} and is now "
-                                  f"{config.get(key)!r:.40}")
-    if int(state["epoch"]) > int(config["epochs"]):
-        raise CheckpointError(f"{out_dir / RESUME}: already trained {state['epoch']} epochs, more than --epochs "
-                              f"{config['epochs']}")
-    try:
-        model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        torch.set_rng_state(state["torch_rng"])
-        for name, obj in extra.items():
-            obj.load_state_dict(state[name])
-        history = json.loads(state["history_json"])
-    except (KeyError, RuntimeError, ValueError, TypeError) as exc:
-        raise CheckpointError(f"{out_dir / RESUME}: inconsistent training state ({type(exc).__name__})") from None
-    return int(state["epoch"]), history
+    def keep_best(training: Training, history: list[dict[str, Any]]) -> None:
+        if val is not None and history[-1]["AP"] >= max(h["AP"] for h in history):  # ties: the later epoch
+            save_weights(out_dir / BEST, kept())
+
+    finished: list[TrainResult] = []
+
+    def finish(out_dir: Path, model: torch.nn.Module, config: dict[str, Any], history: list[dict[str, Any]]) -> None:
+        finished.append(_finish(out_dir, kept(), config, history, val is not None))
+
+    fit(out_dir, config, build, run_epoch, epochs=s.epochs, seed=s.seed, threads=s.threads, device=s.device,
+        resume=resume, resume_keys=RESUME_KEYS, defaults={}, finish=finish, after_epoch=keep_best, log=log)
+    return finished[0]
 
 
 def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, scheduler: Any, s: DetectorSettings,
                dataset: Dataset, learning: list[str], epoch: int, val: Validation | None, progress: bool,
-               log: Callable[[str], None], ema: WeightAverage | None = None) -> dict[str, Any]:
+               log: Log, ema: WeightAverage | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
     refs = D.frame_refs(dataset, learning, s.frame_step, epoch)
     frames = D.decode_in_order(dataset, refs)
@@ -228,8 +199,8 @@ def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, schedule
     return record
 
 
-def _finish(out_dir: Path, model: CenterNetSmall, config: dict[str, Any], history: list[dict[str, Any]],
-            validated: bool) -> DetectorTrainResult:
+def _finish(out_dir: Path, model: torch.nn.Module, config: dict[str, Any], history: list[dict[str, Any]],
+            validated: bool) -> TrainResult:
     """``model.pt`` = the best validation epoch (the last one without validation) + ``config.json``."""
     config["train_seconds"] = float(sum(h["seconds"] for h in history))
     if validated and history:
@@ -243,4 +214,4 @@ def _finish(out_dir: Path, model: CenterNetSmall, config: dict[str, Any], histor
         weights = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     save_checkpoint(out_dir, weights, config)
     write_json_atomic(out_dir / HISTORY, history)
-    return DetectorTrainResult(model.eval(), {**config, "format": FORMAT, "format_version": FORMAT_VERSION}, history)
+    return TrainResult(model.eval(), {**config, "format": FORMAT, "format_version": FORMAT_VERSION}, history)

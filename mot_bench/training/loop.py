@@ -1,6 +1,6 @@
 """The training loop every trainer shares: vMF / ArcFace (:mod:`mot_bench.reid.train`), SimCLR
-(:mod:`mot_bench.reid.simclr`) and the detector (:mod:`mot_bench.centernet.train`, which runs its own epoch on
-these pieces).
+(:mod:`mot_bench.reid.simclr`) and the detector (:mod:`mot_bench.centernet.train`: its own epoch, EMA weights and
+best-epoch file on this loop).
 
 A trainer supplies what differs (how to build its model and optimiser, the loss of one batch, what to do after
 an epoch, how its final files are written); this module owns what must not differ between them, because it decides
@@ -107,11 +107,13 @@ def fit(
     defaults: Mapping[str, Any],
     finish: Callable[[Path, nn.Module, dict[str, Any], list[dict[str, Any]]], None],
     first_epoch: Callable[[Training], None] | None = None,
+    after_epoch: Callable[[Training, list[dict[str, Any]]], None] | None = None,
     log: Log = stderr_log,
 ) -> TrainResult:
     """Build (seeded), resume or start (``first_epoch``: work before epoch 1 of a fresh run), then
-    ``run_epoch(training, epoch)`` for each remaining epoch, saving ``resume.pt`` after each; then the trainer's
-    final files: ``finish(out_dir, model, config, history)``.
+    ``run_epoch(training, epoch)`` for each remaining epoch, then ``after_epoch(training, history)`` (e.g. keep the
+    best epoch's weights: the history includes the epochs a resumed run restored), saving ``resume.pt`` after each;
+    then the trainer's final files: ``finish(out_dir, model, config, history)``.
 
     ``resume_keys`` are the settings an interrupted run and its resume must agree on (``defaults`` gives the
     value of a key that an older ``resume.pt`` predates).
@@ -129,6 +131,8 @@ def fit(
             first_epoch(training)
         for epoch in range(start_epoch, epochs):
             history.append(run_epoch(training, epoch))
+            if after_epoch is not None:
+                after_epoch(training, history)
             save_epoch_state(out_dir, config, training, epoch, history, resume_keys)
     finish(out_dir, training.model, config, history)
     return TrainResult(training.model, config, history)
