@@ -8,9 +8,9 @@ repos:
       - id: check-yaml
       - id: check-toml
       - id: end-of-file-fixer
-        exclude: ^(leaderboards/|tests/data/)
+        exclude: ^(leaderboards/|tests/fixtures/)
       - id: trailing-whitespace
-        exclude: ^(leaderboards/|tests/data/)
+        exclude: ^(leaderboards/|tests/fixtures/)
       - id: check-added-large-files
         args: ["--maxkb=2048"]
         exclude: ^mot_bench/models/

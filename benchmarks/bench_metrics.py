@@ -122,7 +122,7 @@ def test_in_process_eval_against_trackeval(benchmark, mot15_root, tmp_path) -> N
     """One PETS09-S2L1 result read, preprocessed and scored (CLEAR, identity, HOTA) in this process: TrackEval 1.3's
     pipeline (``MotChallenge2DBox`` reading and preprocessing, its three metric classes) against mot-bench's
     (``read_mot_gt`` / ``read_mot_results``, ``evaluate_sequence``). Best CPU time of 7, alternating; the values agree
-    (tests/test_trackeval_reference.py)."""
+    (tests/metrics/test_trackeval_reference.py)."""
     import time
 
     from mot_bench.data.mot import read_mot_gt, read_mot_results

@@ -10,7 +10,7 @@ recorded beside them); output identity with the reference is asserted, never a t
 
 The references follow the published code's data structures and loops (see BENCHMARKS.md):
 
-- IOU: ``reference_track_iou`` in tests/test_tracker_iou.py, ``track_iou`` of bochinski/iou-tracker
+- IOU: ``reference_track_iou`` in tests/baselines/test_tracker_iou.py, ``track_iou`` of bochinski/iou-tracker
   (``iou_tracker.py`` and ``util.iou`` at commit 01d2316) line by line on the lists of dicts its
   ``load_mot`` builds; measured beside the real function (progress bar stubbed) it takes the same time.
   Output: the same set of tracks, box for box.

@@ -5,7 +5,7 @@ Seed a corpus with one valid file per parser first:  python fuzz/fuzz_annotation
 The first input byte picks the parser; the rest is the file's content, written to one temporary file that
 is reused for every input. Any other exception is a crash: libFuzzer saves the input as ``crash-<sha1>``
 (reproduce with ``python fuzz/fuzz_annotations.py crash-<sha1>``) and it becomes a regression test in
-tests/test_fuzz_parsers.py.
+tests/data/test_fuzz_parsers.py.
 """
 from __future__ import annotations
 

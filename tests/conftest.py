@@ -5,10 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from mot_bench.testing import shared_data_root, walking_dataset  # noqa: F401  (re-exported for tests)
-
-_root = shared_data_root()
-SHARED_DATA = _root if _root is not None else Path(__file__).resolve().parents[2] / "shared" / "data"
+from mot_bench.testing import walking_dataset  # noqa: F401  (re-exported for tests)
+from paths import SHARED_DATA
 
 
 @pytest.fixture

@@ -1,7 +1,7 @@
 """py-motmetrics 1.4, the tests' independent cross-check of mot-bench's CLEAR and identity counts.
 
 mot-bench counts CLEAR as TrackEval does (``mot_bench/metrics/clear.py``); py-motmetrics' ``MOTAccumulator``
-applies other rules in four places (docs/metrics-trackeval.md), which ``tests/test_trackeval_reference.py``
+applies other rules in four places (docs/metrics-trackeval.md), which ``tests/metrics/test_trackeval_reference.py``
 models and pins. This module feeds mot-bench's preprocessed frames to a real ``MOTAccumulator`` and reads its
 counts with its own metric functions (``MetricsHost.compute``).
 

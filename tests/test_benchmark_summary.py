@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 import importlib.util
-from pathlib import Path
+from paths import REPO
 
-SUMMARIZE = Path(__file__).resolve().parents[1] / "benchmarks" / "summarize.py"
+SUMMARIZE = REPO / "benchmarks" / "summarize.py"
 
 
 def _module():

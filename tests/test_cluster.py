@@ -13,11 +13,11 @@ import time
 from pathlib import Path
 
 import pytest
+from paths import TESTS
 
 pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
 
 TINY = "synthetic:tiny"
-TESTS = Path(__file__).resolve().parent
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep),
        "RAY_USAGE_STATS_ENABLED": "0"}
 

@@ -13,8 +13,9 @@ import torch
 from mot_bench.cli import main
 from mot_bench.reid.checkpoint import load_model
 from mot_bench.training.checkpoint import CheckpointError
+from paths import REPO
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO
 COMMITTED = ROOT / "mot_bench" / "models" / "vmf" / "fold0"
 
 

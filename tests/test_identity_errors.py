@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import importlib.util
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 
 from mot_bench.data.sequence import GroundTruth, Tracks
+from paths import REPO
 
-_SPEC = importlib.util.spec_from_file_location("identity_errors", Path(__file__).parents[1] / "docs" / "identity_errors.py")
+_SPEC = importlib.util.spec_from_file_location("identity_errors", REPO / "docs" / "identity_errors.py")
 identity_errors = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(identity_errors)
 

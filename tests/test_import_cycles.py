@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import ast
 from pathlib import Path
+from paths import REPO
 
 PACKAGE = "mot_bench"
-ROOT = Path(__file__).resolve().parents[1] / PACKAGE
+ROOT = REPO / PACKAGE
 
 
 def module_names(root: Path = ROOT) -> dict[str, Path]:

@@ -8,8 +8,9 @@ import re
 from pathlib import Path
 
 from test_import_cycles import ROOT, _package, import_graph
+from paths import REPO
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
+DOC = REPO / "docs" / "architecture.md"
 
 
 def declared_layers(doc: Path = DOC) -> list[tuple[str, list[str], bool]]:

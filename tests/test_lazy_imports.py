@@ -10,16 +10,16 @@ import importlib
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from mot_bench import cli
+from paths import FIXTURES
 
 HEAVY = ("gymnasium", "scipy", "pandas", "torch", "motmetrics", "cv2", "matplotlib")
 #: what a command that plays nothing and scores nothing must not load; and what scoring must not load
 NOT_FOR_SCORING = ("gymnasium", "torch", "cv2", "matplotlib", "scipy.optimize")
-MOTMETRICS_DATA = Path(__file__).resolve().parent / "data" / "motmetrics" / "TUD-Campus"
+MOTMETRICS_DATA = FIXTURES / "motmetrics" / "TUD-Campus"
 
 
 def imported_modules(*args: str, code: str | None = None, full: bool = False) -> set[str]:

@@ -5,7 +5,6 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +15,9 @@ from mot_bench.errors import ConfigError, PluginError
 from mot_bench.protocol import Cell
 from mot_bench.run import RunSpec, TrackerTimeout, run_cell, time_budget
 from mot_bench.tracker import Tracker
+from paths import FIXTURES
 
-PLUGIN_PKG = Path(__file__).parent / "data" / "plugin_pkg"
+PLUGIN_PKG = FIXTURES / "plugin_pkg"
 
 
 @plugins.register_tracker("test-echo")

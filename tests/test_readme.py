@@ -43,8 +43,9 @@ from typing import Callable
 import pytest
 
 from mot_bench.cli import main
+from paths import REPO
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = REPO / "README.md"
 TINY = "synthetic:tiny"
 COMMITTED_MODELS = {"vmf", "vmf_vos", "arcface"}
 DEFAULT_MODEL = {"ood": "vmf_vos", "reid": "vmf"}  # the commands' --model defaults

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +10,9 @@ import pytest
 from mot_bench import threads as policy_module
 from mot_bench.errors import ConfigError
 from mot_bench.threads import FreeCores, ThreadPolicy, affinity_cores, threads_for
+from paths import REPO
 
-MODELS = Path(__file__).resolve().parents[1] / "mot_bench" / "models"
+MODELS = REPO / "mot_bench" / "models"
 
 
 @pytest.fixture

@@ -19,8 +19,9 @@ from mot_bench.errors import ConfigError, PluginError
 from mot_bench.protocol import Cell
 from mot_bench.run import RunSpec, run_cell
 from mot_bench.toolkit import EmbeddingCache, check_tracker, embed_boxes, encoder_path, fold_encoder, usable_boxes
+from paths import REPO
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO
 
 
 # --- a BoT-SORT-style tracker, as a user writes it: a subclass through the documented steps only -----------------

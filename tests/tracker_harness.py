@@ -17,8 +17,9 @@ from mot_bench.data.sequence import SequenceInfo, Tracks
 from mot_bench.geometry import iou_matrix
 from mot_bench.metrics import evaluate_sequence
 from mot_bench.tracker import TrackUpdate
+from paths import SHARED_DATA
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = SHARED_DATA
 MOT15 = DATA / "mot15"
 SEQUENCES = ("TUD-Campus", "TUD-Stadtmitte", "PETS09-S2L1")
 

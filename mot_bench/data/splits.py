@@ -2,7 +2,7 @@
 
 Splits are data, not code behaviour: each is generated from a fixed seed per protocol version and from the
 *sorted* video / identity names, so it never depends on dict order, ``hash()``, or a library's sampling
-routines. Changing any rule below means a new protocol version; ``tests/test_splits.py`` pins exact
+routines. Changing any rule below means a new protocol version; ``tests/data/test_splits.py`` pins exact
 memberships so an accidental change fails.
 
 Random source (all tasks): a permutation of ``n`` items is a Fisher-Yates shuffle (``i = n-1 .. 1``, swap

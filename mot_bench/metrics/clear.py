@@ -14,7 +14,7 @@ counts. Per frame with GT and tracker boxes:
 4. MT: an id matched in > 80 % of its frames, PT >= 20 %, ML the rest; Frag: per id, tracked segments - 1, a
    segment starting whenever an id is matched and was not matched in the previous assignment step.
 
-Identity counts (IDTP/IDFP/IDFN) come from :mod:`mot_bench.metrics.identity`. ``tests/test_trackeval_reference.py``
+Identity counts (IDTP/IDFP/IDFN) come from :mod:`mot_bench.metrics.identity`. ``tests/metrics/test_trackeval_reference.py``
 checks every key equal to TrackEval's to 1e-9 on real and generated files, and keeps py-motmetrics as an
 independent cross-check: its rules differ in four places (docs/metrics-trackeval.md), which the tests pin.
 

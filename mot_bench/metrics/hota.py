@@ -1,7 +1,7 @@
 """HOTA, DetA and AssA (Luiten et al., IJCV 2021) exactly as TrackEval's ``metrics/hota.py`` computes them.
 
 TrackEval is not a dependency (its PyPI builds pull in opencv-python); this module re-implements its
-algorithm step for step, and ``tests/test_metrics_hota.py`` pins values that TrackEval 1.3.0 produced on the
+algorithm step for step, and ``tests/metrics/test_metrics_hota.py`` pins values that TrackEval 1.3.0 produced on the
 real sequences. The steps, for one sequence:
 
 1. For every frame, the soft "potential match" count of each (GT id, tracker id) pair is increased by

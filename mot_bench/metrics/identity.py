@@ -6,7 +6,7 @@ of GT ids to tracker ids that minimises IDFN + IDFP; it solves that on a (G + T)
 and columns. Minimising IDFN + IDFP = (GT - IDTP) + (predictions - IDTP) is maximising IDTP, the summed overlap
 count of the assigned pairs, so here the assignment is solved on the G x T count matrix itself (SciPy's
 ``linear_sum_assignment``, rectangular): the optimum, hence IDTP, IDFN and IDFP, is the same integer (tested
-against TrackEval in ``tests/test_trackeval_reference.py``), and the solve is on a matrix a quarter the size.
+against TrackEval in ``tests/metrics/test_trackeval_reference.py``), and the solve is on a matrix a quarter the size.
 """
 from __future__ import annotations
 
