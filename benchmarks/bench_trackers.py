@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 
 TESTS = Path(__file__).resolve().parents[1] / "tests"
-sys.path.insert(0, str(TESTS))
+sys.path[:0] = [str(TESTS), str(TESTS / "baselines")]  # the harness, and the IOU reference in test_tracker_iou
 
 from baselines.bytetrack import ByteTrackTracker  # noqa: E402
 from baselines.iou import IOUTracker  # noqa: E402
