@@ -31,9 +31,11 @@ def _tracker(threads: int):
     from mot_bench.training.checkpoint import CheckpointError
 
     try:
-        return build("trackers", "vmf", [f"threads={threads}"])[0]
+        tracker = build("trackers", "vmf", [f"threads={threads}"])[0]
+        tracker.reset(None)  # the fold's encoder is loaded at reset (fold 0 without a SequenceInfo)
     except CheckpointError:
         pytest.skip("no committed vMF tracking encoder")
+    return tracker
 
 
 def _hog() -> subprocess.Popen:

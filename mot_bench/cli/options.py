@@ -14,7 +14,7 @@ def add_executor_options(p: argparse.ArgumentParser, pieces: str) -> None:
                    help=f"{pieces} at once: N local processes (default 1, this process); with --executor ray, the CPUs "
                         "of a local Ray. The numbers equal a sequential run's")
     p.add_argument("--executor", default="local", choices=list(EXECUTORS),
-                   help=f"where the {pieces} run: local processes (default) or Ray tasks (pip install 'mot-bench[ray]')")
+                   help=f"where {pieces} run: local processes (default) or Ray tasks (pip install 'mot-bench[ray]')")
     p.add_argument("--address", default=None, metavar="HOST:PORT",
                    help="Ray cluster address (HOST:PORT, ray://HOST:10001 or auto) for --executor ray; default: a "
                         "local Ray on this machine only (README: Run on a cluster)")

@@ -32,8 +32,9 @@ class CenterNetDetector(Detector):
         nms_iou: IoU of cv2.dnn.NMSBoxes over the peaks (default 0.6; 1 = no NMS, CenterNet's own setting).
         threads: torch CPU threads (:class:`mot_bench.threads.ThreadPolicy`; default 1). The network's float
             results differ in the last bits between thread counts (1e-6 on its heatmap), so a count that followed
-            the machine's load would move boxes: the default is fixed, and 1 thread is within a few percent of 2 on
-            an idle 2-core machine and never collapses beside other work (BENCHMARKS.md, bench_detect_threads).
+            the machine's load would move boxes: the default is fixed at 1, which never collapses beside other work
+            (1.02x the best count there) but leaves a second idle core unused (1.5x slower than 2 threads on an idle
+            2-core AMD EPYC; BENCHMARKS.md, bench_detect_threads).
             0 adapts to the free cores (fastest on a shared machine; boxes then may differ between runs).
         regress_window: the re-localisation window of ``regress`` (default 0.3: the previous box's centre +- 0.3 of
             its width and height; :func:`mot_bench.centernet.decode.relocalise` says why).
