@@ -30,7 +30,7 @@ CHUNK = 8
 
 __all__ = ["CHUNK", "EMBED_BATCH", "ReidEncoder", "embed_patches", "load_encoder"]
 DEFAULT_MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
-DEFAULT_NAMES = ("vmf", "arcface", "vmf_vos")  # vmf_vos: vMF trained with VOS (thesis 6.1), has id_logit
+DEFAULT_NAMES = ("vmf", "arcface", "vmf_vos", "simclr")  # vmf_vos: vMF trained with VOS (thesis 6.1), has id_logit; simclr: no labels
 PROTOCOLS = ("reid", "ood")  # reid: models/<name>/fold<K>; ood: models/ood/<name>/fold<K> (one-dataset setting)
 
 
@@ -50,7 +50,7 @@ def default_checkpoint(name: str, fold: int = 0, protocol: str = "reid") -> Path
 
 
 def resolve_model_ref(ref: str | Path, fold: int = 0, protocol: str = "reid") -> Path:
-    """A default name (``vmf`` / ``arcface`` / ``vmf_vos``) -> the committed fold checkpoint; anything else is a path."""
+    """A default name (``vmf`` / ``arcface`` / ``vmf_vos`` / ``simclr``) -> the committed fold checkpoint; anything else is a path."""
     if isinstance(ref, str) and ref in DEFAULT_NAMES and not Path(ref).exists():
         return default_checkpoint(ref, fold, protocol)
     return Path(ref)
