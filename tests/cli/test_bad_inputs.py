@@ -35,6 +35,8 @@ from mot_bench.cli import main
 from mot_bench.tracker import TrackUpdate
 from paths import REPO, TESTS
 
+HERE = Path(__file__).resolve().parent  # this module's folder: its plug-in classes are imported by name
+
 ROOT = REPO
 SEQINFO = "[Sequence]\nname={name}\nimDir=img1\nframeRate=10\nseqLength=3\nimWidth=64\nimHeight=48\n"
 GT = "1,1,1,1,10,10,1,1,1\n2,1,2,1,10,10,1,1,1\n3,1,3,1,10,10,1,1,1\n"
@@ -542,7 +544,7 @@ def test_hanging_tracker_fails_alone_and_the_run_goes_on(tmp_path: Path, capsys)
 )
 def test_real_process_exit_code_and_one_line(tmp_path: Path, argv_of, message: str) -> None:
     """End to end through ``python -m mot_bench.cli``: exit 2, one stderr line, no traceback."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)])}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), str(TESTS), str(ROOT)])}
     proc = subprocess.run([sys.executable, "-m", "mot_bench.cli", *argv_of(tmp_path)], capture_output=True, text=True,
                           timeout=120, cwd=tmp_path, env=env)
     assert proc.returncode == 2, proc.stderr

@@ -27,7 +27,8 @@ from mot_bench.reid.checkpoint import PROBE, probe_embeddings
 from mot_bench.reid.embed import DEFAULT_MODELS_DIR, DEFAULT_NAMES, load_encoder
 
 OOD_NAMES = ("vmf", "vmf_vos")  # mot_bench/models/ood/<name>: default_checkpoint(name, fold, protocol="ood")
-ROOTS = [(DEFAULT_MODELS_DIR / name, "reid") for name in DEFAULT_NAMES] + \
+# SimCLR checkpoints have no identities (no logits, no mean directions): tests/reid/test_simclr.py checks them
+ROOTS = [(DEFAULT_MODELS_DIR / name, "reid") for name in DEFAULT_NAMES if name != "simclr"] + \
         [(DEFAULT_MODELS_DIR / "ood" / name, "ood") for name in OOD_NAMES]
 CHECKPOINTS = sorted((p.parent, protocol) for root, protocol in ROOTS for p in root.glob("fold*/model.pt"))
 IDS = [str(p.relative_to(DEFAULT_MODELS_DIR)) for p, _ in CHECKPOINTS]

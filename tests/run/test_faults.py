@@ -24,6 +24,8 @@ from mot_bench.cli import main
 from mot_bench.data.mot import read_mot_results
 from paths import REPO, TESTS
 
+HERE = Path(__file__).resolve().parent  # this module's folder: its plug-in classes are imported by name
+
 ROOT = REPO
 RUN = ["run", "--tracker", "test_faults:SlowIOU", "--dataset", "synthetic:tiny", "--fold", "all", "--workers", "1",
        "--json"]
@@ -39,7 +41,7 @@ class SlowIOU(IOUTracker):
         return super().update(detections, frame)
 
 
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(ROOT)])}
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), str(TESTS), str(ROOT)])}
 
 
 def argv(out: Path) -> list[str]:
