@@ -16,6 +16,7 @@ import pytest
 from paths import TESTS
 
 pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
+pytestmark = pytest.mark.slow  # the only cluster check, about 90 s: `python -m pytest -m slow` (CI runs it)
 
 TINY = "synthetic:tiny"
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep),

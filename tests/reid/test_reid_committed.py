@@ -10,7 +10,7 @@ Two levels:
   still match (else the checkpoints are stale: retrain with the command in config.json), and, when the re-ID
   patch cache of that setting exists too (any ``mot-bench train``/``reid`` run on ``synthetic`` creates it;
   cropping it from scratch takes minutes, too slow for a unit test), fold 0's recorded validation numbers
-  are reproduced by re-scoring the fold's gallery/query with the recorded thread count. They are equal to
+  are reproduced by re-scoring the fold's gallery/query (marked ``slow``). They are equal to
   the last digit on the machine that trained them; the tolerance, 1e-3 absolute, allows another CPU whose
   convolution kernels sum in another order and may move a near-tie in a ranking. (~10 s per model.)
 """
@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from mot_bench.reid.checkpoint import PROBE, probe_embeddings
 from mot_bench.reid.embed import DEFAULT_MODELS_DIR, DEFAULT_NAMES, load_encoder
@@ -109,6 +108,7 @@ def _load_cached_fold(config: dict):
     return reid_data.fold_patches(dataset, config["fold"], per_identity=config["per_identity"])
 
 
+@pytest.mark.slow  # the only check that the weights still give their numbers, ~10-20 s a model (CI runs it)
 @pytest.mark.parametrize("root", [root for root, _ in ROOTS], ids=[str(r.relative_to(DEFAULT_MODELS_DIR)) for r, _ in ROOTS])
 def test_fold0_reproduces_recorded_validation(root: Path):
     enc = load_encoder(root / "fold0")
@@ -117,12 +117,9 @@ def test_fold0_reproduces_recorded_validation(root: Path):
         pytest.skip("the synthetic benchmark / its re-ID patch cache is not built here (run `mot-bench reid` once)")
     from mot_bench.reid.evaluate import score_embeddings
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(int(enc.config["threads"]))
-    try:
-        g, q = enc.embed(parts.gallery.patches), enc.embed(parts.query.patches)
-    finally:
-        torch.set_num_threads(threads)
+    # on the free cores: the encoder embeds fixed chunks at one intra-op thread each (mot_bench.threads), the same
+    # bits as the single thread the checkpoint was validated with
+    g, q = enc.embed(parts.gallery.patches), enc.embed(parts.query.patches)
     means = enc.mean_directions
     got = score_embeddings(g, parts.gallery.pids, parts.gallery.cams, q, parts.query.pids, parts.query.cams,
                            means, enc.identities if means is not None else None)
