@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "DIR/methods.json and rewrites their rows (the only way rows change). --check re-runs each method's "
             "check folds and fails with a per-metric diff when a result moved beyond its tolerance. --compare A B "
             "prints, per task holding both, A - B per fold, A's wins out of the folds and the mean difference with "
-            "its 95 %% paired t interval (mot_bench.leaderboard.compare says why t and not a bootstrap)."
+            "its 95 % paired t interval (mot_bench.leaderboard.compare says why t and not a bootstrap)."
         ),
     )
     mode = p.add_mutually_exclusive_group()

@@ -199,6 +199,18 @@ def test_help_texts():
     assert Path(sys.executable).exists()
 
 
+def test_no_help_text_shows_an_escaped_percent_sign(capsys):
+    """A command's description is printed as written (argparse formats only the options' help strings), so a
+    "%%" there reaches the user as "%%"."""
+    from mot_bench.cli import COMMANDS, build_parser
+
+    for command in COMMANDS:
+        with pytest.raises(SystemExit):
+            build_parser(only=command).parse_args([command, "--help"])
+        out = capsys.readouterr().out
+        assert "%%" not in out, (command, [line for line in out.splitlines() if "%%" in line])
+
+
 def test_cli_help_and_list_do_not_import_torch():
     """torch costs seconds to import: the parser (every sub-command's defaults) and ``list`` stay without it."""
     code = ("import sys, contextlib, io\n"
