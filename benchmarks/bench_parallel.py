@@ -41,8 +41,11 @@ def _timed(board: Path, executor: Executor) -> tuple[float, list[dict]]:
 def test_leaderboard_update_on_workers_and_ray(benchmark, tmp_path):
     pytest.importorskip("ray")
     timings, rows = {}, {}
+    from mot_bench.parallel import release_ray
+
     for name, executor in (("one", Executor("local", 1)), ("two", Executor("local", 2)), ("ray", Executor("ray", 2))):
         timings[name], rows[name] = _timed(_board(tmp_path / name), executor)
+    release_ray()  # as the command does when it ends (its Ray's start-up is in the "ray" timing)
     assert rows["two"] == rows["one"] and rows["ray"] == rows["one"]  # the same rows whatever ran them
     benchmark.extra_info.update(
         seconds_one_worker=timings["one"], seconds_two_workers=timings["two"], seconds_ray_two=timings["ray"],

@@ -11,12 +11,13 @@ Faults: a worker process that dies mid-job (killed, out of memory) has its unfin
 same inputs give the same result, and whatever it writes it writes atomically. An exception a job raises is not a
 fault: it reaches the caller as the sequential loop would raise it. Ctrl-C stops the jobs not yet started.
 
-Ray (``pip install 'mot-bench[ray]'``): without ``address`` a local Ray of ``workers`` CPUs is started for the call
-and stopped after it, with node address 127.0.0.1 and no dashboard. Ray has no authentication (anyone reaching a
-cluster's ports can run code there), and Ray 2.x binds its services to every interface whatever the node address,
-so a command started with ``--executor ray`` and no ``--address`` runs in a private network namespace that has only
-the loopback interface (:func:`private_network_command`: ``unshare --net`` on Linux): nothing outside the machine
-can reach the local Ray. Where no namespace can be made, the command says so in one line and goes on.
+Ray (``pip install 'mot-bench[ray]'``): without ``address`` a local Ray of ``workers`` CPUs is started at the first
+map and kept for the command's next ones (:func:`release_ray` ends it), with node address 127.0.0.1 and no
+dashboard. Ray has no authentication (anyone reaching a cluster's ports can run code there), and Ray 2.x binds its
+services to every interface whatever the node address, so a command started with ``--executor ray`` and no
+``--address`` runs in a private network namespace that has only the loopback interface
+(:func:`private_network_command`: ``unshare --net`` on Linux): nothing outside the machine can reach the local Ray.
+Where no namespace can be made, the command says so in one line and goes on.
 
 With ``address`` (``HOST:PORT``, ``ray://HOST:10001`` or ``auto``) the jobs run on that cluster, each asking for
 ``cpus`` CPUs and ``gpus`` GPUs (a ``--device cuda`` training asks for one).
@@ -138,33 +139,56 @@ def ray_map(fn: Callable[..., T], jobs: Sequence[tuple], workers: int = 1, addre
         raise ConfigError("--executor ray needs Ray: pip install 'mot-bench[ray]'") from None
     if address:
         check_reachable(address)
-    started_here = False
-    if not ray.is_initialized():
-        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
-        if address:
-            options["address"] = address
-        else:  # our own Ray ("local": never a cluster found in the environment), advertised on the loopback address
-            options.update(address="local", num_cpus=max(int(workers), 1) * max(int(cpus), 1), _node_ip_address=LOOPBACK)
-        try:
-            ray.init(**options)
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise ConfigError(f"--executor ray: cannot start or reach Ray ({address or 'local'}): {exc}") from exc
-        started_here = True
+    _connect(ray, address, max(int(workers), 1) * max(int(cpus), 1))
+    remote = ray.remote(num_cpus=max(int(cpus), 1), num_gpus=gpus, max_retries=RETRIES)(_with_threads)
+    refs = [remote.remote(fn, int(cpus), *job) for job in jobs]
+    received = 0
     try:
-        remote = ray.remote(num_cpus=max(int(cpus), 1), num_gpus=gpus, max_retries=RETRIES)(_with_threads)
-        refs = [remote.remote(fn, int(cpus), *job) for job in jobs]
-        received = 0
-        try:
-            for ref in refs:
-                result = ray.get(ref)
-                received += 1
-                yield result
-        except BaseException:
-            _cancel_unfinished(ray, refs[received:])
-            raise
-    finally:
-        if started_here:
-            ray.shutdown()
+        for ref in refs:
+            result = ray.get(ref)
+            received += 1
+            yield result
+    except BaseException:
+        _cancel_unfinished(ray, refs[received:])
+        raise
+
+
+#: the Ray session this process started ((address, CPUs) it was asked for), kept for the next map: a command that
+#: maps several times (``leaderboard --update``: once per method) pays Ray's start-up and its workers' imports and
+#: dataset loads once, not per map (the workers keep what :func:`mot_bench.data.specs.worker_dataset` loaded).
+#: The command ends it (:func:`release_ray`; Ray's own exit handler otherwise).
+_started: dict[str, Any] = {}
+
+
+def release_ray() -> None:
+    """End the Ray session :func:`ray_map` started in this process, if any (one someone else started is left)."""
+    if not _started:
+        return
+    ray = sys.modules.get("ray")
+    _started.clear()
+    if ray is not None and ray.is_initialized():
+        ray.shutdown()
+
+
+def _connect(ray: Any, address: str | None, num_cpus: int) -> None:
+    """Connect to ``address`` or start a local Ray of ``num_cpus`` CPUs, unless this process is already connected
+    to that (or to a Ray someone else started in it, which is used as it is)."""
+    wanted = (address, None if address else num_cpus)
+    if ray.is_initialized():
+        if _started.get("key", wanted) == wanted:
+            return
+        ray.shutdown()  # the local Ray of another size, or another cluster, that this process started
+        _started.clear()
+    options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+    if address:
+        options["address"] = address
+    else:  # our own Ray ("local": never a cluster found in the environment), advertised on the loopback address
+        options.update(address="local", num_cpus=num_cpus, _node_ip_address=LOOPBACK)
+    try:
+        ray.init(**options)
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        raise ConfigError(f"--executor ray: cannot start or reach Ray ({address or 'local'}): {exc}") from exc
+    _started["key"] = wanted
 
 
 def _cancel_unfinished(ray: Any, refs: Sequence[Any]) -> None:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -63,7 +64,7 @@ def test_a_ray_map_left_early_cancels_only_its_unfinished_tasks(monkeypatch):
     ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
     import time
 
-    from mot_bench.parallel import ray_map
+    from mot_bench.parallel import ray_map, release_ray
 
     cancelled: list = []
     real_cancel = ray.cancel
@@ -71,8 +72,33 @@ def test_a_ray_map_left_early_cancels_only_its_unfinished_tasks(monkeypatch):
     read_to_the_end = ray_map(time.sleep, [(0,), (0,)])
     assert [r for _, r in zip(range(2), read_to_the_end)] == [None, None]
     read_to_the_end.close()  # what a zip whose first iterable ended first leaves to the garbage collector
-    assert cancelled == [] and not ray.is_initialized()
-    left_early = ray_map(time.sleep, [(0,), (600,)])
-    assert next(left_early) is None
-    left_early.close()
-    assert len(cancelled) == 1 and not ray.is_initialized()  # the 600 s task, cancelled, not waited for
+    assert cancelled == []
+    try:
+        left_early = ray_map(time.sleep, [(0,), (600,)])
+        assert next(left_early) is None
+        started = time.perf_counter()
+        left_early.close()
+        assert len(cancelled) == 1  # the 600 s task, cancelled, not waited for
+        assert time.perf_counter() - started < 60
+    finally:
+        release_ray()
+
+
+def test_the_local_ray_and_its_workers_are_kept_between_maps():
+    """A command that maps several times (leaderboard --update: once per method) starts its local Ray once, and
+    the second map runs in the workers of the first (which keep the datasets they loaded); a map asking for
+    another number of CPUs gets a Ray of that size."""
+    ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'mot-bench[ray]'")
+    from mot_bench.parallel import ray_map, release_ray
+
+    try:
+        first = set(ray_map(os.getpid, [()] * 4, workers=2))
+        node = ray.get_runtime_context().get_node_id()
+        second = set(ray_map(os.getpid, [()] * 4, workers=2))
+        assert ray.get_runtime_context().get_node_id() == node and second <= first and os.getpid() not in first
+        assert ray.cluster_resources()["CPU"] == 2
+        list(ray_map(os.getpid, [()], workers=1))
+        assert ray.cluster_resources()["CPU"] == 1
+    finally:
+        release_ray()
+    assert not ray.is_initialized()

@@ -118,3 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename is not None else ""
         print(f"mot-bench: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
+    finally:
+        from mot_bench.parallel import release_ray
+
+        release_ray()  # the local Ray a command started lives as long as the command, not its process
