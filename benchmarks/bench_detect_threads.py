@@ -1,16 +1,18 @@
-"""The learned detector's default thread count (``threads=1``, :mod:`mot_bench.threads`) against every fixed count,
-idle and beside a CPU-bound process, through ``mot-bench detect``'s own engine.
+"""The learned detector's default (``threads=0``: frames on the free cores at once, each at one torch thread;
+:mod:`mot_bench.threads`) against every fixed count, idle and beside a CPU-bound process, through ``mot-bench
+detect``'s own engine.
 
-Why the default is a fixed count and not the free cores: the network's float results differ in the last bits
-between thread counts (1e-6 on its heatmap), so a count that followed the machine's load would move boxes; the
-benchmark measures what that choice costs. Two conditions, each timed in this run: ``idle`` (nothing started by the
-benchmark; the recorded load average shows what else ran) and ``loaded`` (one CPU-bound Python process beside the
-detector, started before the detectors are built and killed after). Per condition the detector runs with 1 thread,
-with every core, and with the default; ``default_over_best`` is the default's time over the best fixed count's (the
-issue's targets: loaded <= 1.5, idle <= 1.2). Each timing is the best of a few passes of
-:func:`mot_bench.run.detect.run_detector` (the detector's own time, frames decoded outside it) over the
-first frames of PETS09-S2L1's real video at 640x360 when ``../shared`` has it, else rendered frames of the embedded
-benchmark, alternating the counts so that outside load hits all alike.
+Why frames at once and not one frame on several threads: the network's float results differ in the last bits
+between intra-op thread counts (1e-6 on its heatmap), so a count that followed the machine's load would move boxes;
+every pass runs at one intra-op thread and the cores share the frames instead. The baselines are each fixed count of
+frames at once and, as the fastest way to run one frame at a time, one frame on every core's intra-op threads
+(``one_frame_all_cores``; what ``threads=2`` meant before). Two conditions, each timed in this run: ``idle`` (nothing
+started by the benchmark; the recorded load average shows what else ran) and ``loaded`` (one CPU-bound Python
+process beside the detector, started before the detectors are built and killed after). ``default_over_best`` is the
+default's time over the best baseline's (the issue's targets: loaded <= 1.5, idle <= 1.2). Each timing is the best of
+a few passes of :func:`mot_bench.run.detect.run_detector` (the detector's own time, frames decoded outside it) over
+the first frames of PETS09-S2L1's real video at 640x360 when ``../shared`` has it, else rendered frames of the
+embedded benchmark, alternating the detectors so that outside load hits all alike.
 """
 from __future__ import annotations
 
@@ -77,6 +79,8 @@ def measure(condition: str) -> dict[str, float]:
     try:
         detectors = {str(n): _detector(n) for n in counts}
         detectors["default"] = _default_detector()  # the plug-in's own default, whatever it is
+        if cores > 1:
+            detectors["one_frame_all_cores"] = _OneFrameAllCores(_detector(1), cores)
         times: dict[str, list[float]] = {k: [] for k in detectors}
         warm = _Frames(clip.dataset["clip"].frames[k] for k in range(1, 6))
         for det in detectors.values():  # first calls allocate and tune (oneDNN primitives): not timed
@@ -90,9 +94,33 @@ def measure(condition: str) -> dict[str, float]:
             hog.kill()
             hog.wait()
     out = {f"s_per_frame_threads_{k}": min(v) for k, v in times.items()}
-    best = min(min(times[str(n)]) for n in counts)
+    best = min(min(v) for k, v in times.items() if k != "default")
     out.update(default_over_best=min(times["default"]) / best, cores=cores, load_average_1min=os.getloadavg()[0])
     return out
+
+
+class _OneFrameAllCores:
+    """The detector asked one frame at a time on ``cores`` intra-op threads (no detect_frames: the harness then asks
+    frame by frame), the fastest single-frame use of the cores (boxes differ in the last bits from 1 thread)."""
+
+    needs_frames = True
+
+    def __init__(self, det, cores: int) -> None:
+        self.det, self.cores = det, cores
+
+    def reset(self, sequence, seed: int = 0) -> None:
+        self.det.reset(sequence, seed)
+
+    def detect(self, frame_number: int, frame):
+        import torch
+
+        previous = torch.get_num_threads()
+        torch.set_num_threads(self.cores)
+        try:
+            return self.det.predictor(  # the network and decoding, as the detector's own detect()
+                [frame])[0]
+        finally:
+            torch.set_num_threads(previous)
 
 
 def _default_detector():

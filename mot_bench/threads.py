@@ -10,9 +10,9 @@ within this process's CPU affinity, is free for its threads. Results are bit-ide
 and ONNX Runtime's CPU kernels split a batch's work by thread count, so a count that followed the machine's load
 would make the numbers follow it too: a policy therefore changes speed only, never a number, in one of two ways.
 :meth:`ThreadPolicy.map` runs fixed pieces of a batch (an encoder's patches in chunks) on as many threads as are free,
-each piece at one intra-op thread: the same bits whatever the count. A model that sees one image at a time (a
-detector) cannot be split so; its policy is a fixed count (the bundled detectors' default: 1 thread, within a few
-percent of 2 on an idle 2-core machine and never collapsing beside other work; BENCHMARKS.md).
+each piece at one intra-op thread: the same bits whatever the count. A detector's pieces are frames: where the
+harness has several at once (``detect_frames``, :mod:`mot_bench.detector`) the bundled detectors run them through
+:meth:`ThreadPolicy.map`, one frame per free core; a single frame (a tracking episode's step) runs at one thread.
 
 Use it in your own tracker or detector exactly as the bundled ones do::
 

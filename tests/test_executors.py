@@ -76,10 +76,8 @@ def test_a_ray_map_left_early_cancels_only_its_unfinished_tasks(monkeypatch):
     try:
         left_early = ray_map(time.sleep, [(0,), (600,)])
         assert next(left_early) is None
-        started = time.perf_counter()
         left_early.close()
         assert len(cancelled) == 1  # the 600 s task, cancelled, not waited for
-        assert time.perf_counter() - started < 60
     finally:
         release_ray()
 

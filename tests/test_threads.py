@@ -84,7 +84,7 @@ def test_embeddings_are_the_same_bits_whatever_the_thread_count(name, two_torch_
 
 
 def test_the_bundled_torch_users_take_the_policy(tmp_path):
-    """vMF hands its threads to its encoder's policy; the detectors default to a fixed 1 thread."""
+    """vMF hands its threads to its encoder's policy; the detectors run frames on the free cores by default."""
     from baselines.vmf import VMFTracker
     from mot_bench.detectors.centernet import CenterNetDetector
 
@@ -92,7 +92,36 @@ def test_the_bundled_torch_users_take_the_policy(tmp_path):
     lazy = VMFTracker()  # the fold's encoder is loaded at reset, with the same policy
     lazy.reset(None)
     assert lazy.encoder.threads.threads == 0
-    assert CenterNetDetector().policy.threads == 1 and CenterNetDetector(threads=0).policy.threads == 0
+    assert CenterNetDetector().policy.threads == 0 and CenterNetDetector(threads=2).policy.threads == 2
+
+
+def test_detector_boxes_are_the_same_bits_whatever_the_frames_at_once(two_torch_threads, tmp_path):
+    """The committed detector and its ONNX export: frames asked one by one, or several at once on 1, 2 or the free
+    cores' threads (and a regress() after a chunk) give identical boxes, since every network pass runs at one
+    intra-op thread."""
+    from mot_bench.centernet.onnx_export import export_onnx
+    from mot_bench.detector import detect_frames
+    from mot_bench.detectors.centernet import CenterNetDetector
+    from mot_bench.detectors.onnx import OnnxDetector
+
+    rng = np.random.default_rng(4)
+    frames = [rng.integers(0, 255, (72, 120, 3), dtype=np.uint8) for _ in range(5)]
+    numbers = list(range(1, 6))
+    base = CenterNetDetector(threads=1)
+    onnx = str(export_onnx(base.predictor.model, tmp_path / "det.onnx"))
+    for make in (lambda n: CenterNetDetector(threads=n), lambda n: OnnxDetector(model=onnx, threads=n)):
+        one_by_one = [make(1).detect(k, f) for k, f in zip(numbers, frames)]
+        assert sum(len(b) for b in one_by_one) > 0
+        for n in (1, 2, 0):
+            det = make(n)
+            at_once = detect_frames(det, numbers, frames)
+            assert all(np.array_equal(a, b) for a, b in zip(one_by_one, at_once, strict=True)), n
+    det = CenterNetDetector(threads=2)
+    detect_frames(det, numbers, frames)
+    assert det.network_passes == 5
+    boxes = one_by_one[-1][:3, :4]
+    assert np.array_equal(det.regress(5, frames[-1], boxes)[0], base.regress(5, frames[-1], boxes)[0])
+    assert det.network_passes == 5  # the chunk's last frame was kept for regress()
 
 
 def test_free_cores_meter_counts_other_processes():
@@ -122,3 +151,11 @@ def test_the_policy_travels_to_worker_processes_without_its_pool():
     copy = pickle.loads(pickle.dumps(policy))
     assert copy.threads == 2 and copy.map(abs, [-3, -4]) == [3, 4]
     assert policy_module.REMEASURE_S > policy_module.MEASURE_S
+
+
+def test_frames_asked_at_once_are_bounded_in_bytes_whatever_the_frame_size():
+    from mot_bench.detector import CHUNK_BYTES, FRAMES_AT_ONCE, frames_per_chunk
+
+    assert frames_per_chunk(640, 360) == FRAMES_AT_ONCE and frames_per_chunk(0, 0) == FRAMES_AT_ONCE
+    assert frames_per_chunk(3840, 2160) == 2 and 2 * 3 * 3840 * 2160 <= CHUNK_BYTES
+    assert frames_per_chunk(100_000, 100_000) == 2  # never fewer than two, so two cores still share the frames

@@ -15,6 +15,14 @@ Optional capabilities (methods a detector may have; a tracker that calls one dec
     frame, so a network detector should keep that frame's outputs rather than run twice (the learned
     ``centernet`` detector does; it re-localises at the heatmap's peak near each box).
 
+``detect_frames(frame_numbers, frames) -> list of (N, 5) arrays``
+    Several frames of the sequence at once, in increasing order, each answered exactly as ``detect`` would.
+    ``mot-bench detect`` and the detector-patch extraction call it through :func:`mot_bench.detector.detect_frames`
+    a few frames at a time (:func:`mot_bench.detector.frames_per_chunk`); a tracking episode still asks one frame
+    at a time. A network detector uses it to run frames concurrently, each at one thread
+    (:meth:`mot_bench.threads.ThreadPolicy.map`), which keeps every box the same bits whatever the number of
+    cores; a detector without it is asked frame by frame.
+
 Register through the entry-point group ``mot_bench.detectors`` (the bundled ``oracle``, ``file`` and ``hog``
 do), the :func:`mot_bench.plugins.register_detector` decorator, or a ``module:ClassName`` reference.
 """

@@ -30,12 +30,16 @@ class CenterNetDetector(Detector):
         min_score: drop peaks scoring below this (default 0.05: a low threshold, so AP sees the whole curve and
             the trackers apply their own thresholds).
         nms_iou: IoU of cv2.dnn.NMSBoxes over the peaks (default 0.6; 1 = no NMS, CenterNet's own setting).
-        threads: torch CPU threads (:class:`mot_bench.threads.ThreadPolicy`; default 1). The network's float
-            results differ in the last bits between thread counts (1e-6 on its heatmap), so a count that followed
-            the machine's load would move boxes: the default is fixed at 1, which never collapses beside other work
-            (1.02x the best count there) but leaves a second idle core unused (1.5x slower than 2 threads on an idle
-            2-core AMD EPYC; BENCHMARKS.md, bench_detect_threads).
-            0 adapts to the free cores (fastest on a shared machine; boxes then may differ between runs).
+        threads: frames run at once where the harness hands over several (``mot-bench detect``, detector patches;
+            :func:`mot_bench.detector.detect_frames`), each at one torch thread (default 0: as many as cores
+            are free now, :meth:`mot_bench.threads.ThreadPolicy.map`; N: always N). The network's float results
+            differ in the last bits between intra-op thread counts (1e-6 on its heatmap), so every frame runs at one
+            intra-op thread and the boxes are the same bits whatever this count, the cores or the machine's load;
+            a tracking episode, which asks for one frame at a time, runs it on one thread (BENCHMARKS.md,
+            bench_detect_threads).
+        input_size: the working resolution (:mod:`mot_bench.centernet.resolution`): ``auto`` (default: the size the
+            checkpoint learned at, 640x360 for the committed ones), ``WxH`` (frames scaled, aspect kept, to fit it;
+            boxes mapped back to the frame's pixels) or ``native`` (frames as they come).
         regress_window: the re-localisation window of ``regress`` (default 0.3: the previous box's centre +- 0.3 of
             its width and height; :func:`mot_bench.centernet.decode.relocalise` says why).
 
@@ -47,14 +51,15 @@ class CenterNetDetector(Detector):
     needs_frames = True
 
     def __init__(self, model: str = "centernet", fold: int = 0, min_score: float = 0.05, nms_iou: float = 0.6,
-                 threads: int = 1, regress_window: float = REGRESS_WINDOW) -> None:
+                 threads: int = 0, regress_window: float = REGRESS_WINDOW, input_size: str = "auto") -> None:
         from mot_bench.centernet.checkpoint import COMMITTED, committed_path, load_detector
         from mot_bench.centernet.predict import Predictor
 
         if not regress_window > 0:
             raise ConfigError(f"regress_window must be > 0 (a fraction of the box's size), got {regress_window}")
         self.model_ref, self.fold, self.threads = model, int(fold), int(threads)
-        self.policy = ThreadPolicy(self.threads)
+        self.policy = ThreadPolicy(self.threads)  # frames at once (detect_frames)
+        self._one_thread = ThreadPolicy(1)  # every network pass: one intra-op thread, so the same bits always
         self.regress_window = float(regress_window)
         path = committed_path(model, self.fold) if model in COMMITTED else Path(model)
         self.path = path
@@ -62,8 +67,12 @@ class CenterNetDetector(Detector):
         #: the weights file scored (the leaderboard records its SHA-256; a run's cell key digests it)
         self.checkpoint_file = path / "model.pt" if path.is_dir() else path
         self.model_files = {"detector weights": self.checkpoint_file}
-        self.predictor = Predictor(net, min_score=min_score, nms_iou=nms_iou)
-        self._dense: tuple[int, tuple[int, ...], Any] | None = None  # (frame number, frame shape, dense outputs)
+        from mot_bench.centernet.resolution import parse_input_size, recorded_input_size
+
+        working = recorded_input_size(self.config) if input_size == "auto" else parse_input_size(input_size)
+        self.predictor = Predictor(net, min_score=min_score, nms_iou=nms_iou, input_size=working)
+        # (frame number, frame shape, dense outputs at the working size, the working scale)
+        self._dense: tuple[int, tuple[int, ...], Any, float] | None = None
         self.network_passes = 0  # frames the network ran on since reset (a cached frame is not run again)
 
     def training_fingerprint(self) -> dict[str, Any] | None:
@@ -77,27 +86,51 @@ class CenterNetDetector(Detector):
         self._dense = None
         self.network_passes = 0
 
-    def _outputs(self, frame_number: int, frame: np.ndarray | None) -> Any:
-        """The dense outputs on ``frame``: the cached ones when this frame number (and size) was the last one run."""
+    def _outputs(self, frame_number: int, frame: np.ndarray | None) -> tuple[Any, float]:
+        """The dense outputs on ``frame`` (at the working size) and its scale: the cached ones when this frame
+        number (and size) was the last one run."""
         if frame is None:
             raise ConfigError("the centernet detector needs frames")
         shape = tuple(getattr(frame, "shape", ()))
         if self._dense is not None and self._dense[0] == frame_number and self._dense[1] == shape:
-            return self._dense[2]
-        with self.policy.torch():
-            dense = self.predictor.dense([frame])
+            return self._dense[2], self._dense[3]
+        with self._one_thread.torch():
+            working, scale = self.predictor.prepare([frame])
+            dense = self.predictor.dense(working)
         self.network_passes += 1
-        self._dense = (int(frame_number), shape, dense)
-        return dense
+        self._dense = (int(frame_number), shape, dense, scale)
+        return dense, scale
 
     def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
-        return self.predictor.decode(self._outputs(frame_number, frame))[0]
+        dense, scale = self._outputs(frame_number, frame)
+        return self.predictor.decode(dense, scale)[0]
+
+    def detect_frames(self, frame_numbers: list[int], frames: list[np.ndarray | None]) -> list[np.ndarray]:
+        """Several frames on the policy's free cores at once, each at one torch thread: what ``detect`` gives."""
+        if any(frame is None for frame in frames):
+            raise ConfigError("the centernet detector needs frames")
+
+        def one(frame: np.ndarray) -> tuple[Any, float, np.ndarray]:  # ThreadPolicy.map runs it at one thread
+            working, scale = self.predictor.prepare([frame])
+            dense = self.predictor.dense(working)
+            return dense, scale, self.predictor.decode(dense, scale)[0]
+
+        found = self.policy.map(one, frames)  # type: ignore[arg-type]
+        self.network_passes += len(found)
+        if found:  # the last frame's outputs stay for a regress() of it, as after detect()
+            last = frames[-1]
+            assert last is not None
+            self._dense = (int(frame_numbers[-1]), tuple(last.shape), found[-1][0], found[-1][1])
+        return [boxes for _, _, boxes in found]
 
     def regress(self, frame_number: int, frame: np.ndarray | None, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Re-localise ``(M, 4) x y w h`` boxes of the previous frame in this one: ``(M, 4)`` boxes, ``(M,)`` scores
         (the heatmap value at the peak found; 0 where the window lies outside the map)."""
         from mot_bench.centernet.decode import relocalise
+        from mot_bench.centernet.resolution import boxes_to_frame, boxes_to_working, working_shape
 
-        dense = self._outputs(frame_number, frame)
+        dense, scale = self._outputs(frame_number, frame)
         assert frame is not None  # _outputs refuses None
-        return relocalise(*dense, boxes, self.regress_window, (frame.shape[1], frame.shape[0]))
+        size = working_shape((frame.shape[1], frame.shape[0]), self.predictor.input_size if scale != 1.0 else None)
+        found, scores = relocalise(*dense, boxes_to_working(boxes, scale), self.regress_window, size)
+        return boxes_to_frame(found, scale), scores

@@ -101,6 +101,8 @@ def decode_yolo(output: np.ndarray, layout: str, person_class: int, min_score: f
 
 #: the ONNX metadata key holding a checkpoint's training-data fingerprint (JSON), written by ``mot-bench export``
 FINGERPRINT_KEY = "mot_bench_fingerprint"
+#: the working resolution (:mod:`mot_bench.centernet.resolution`) ``mot-bench export`` records for a centernet model
+INPUT_SIZE_KEY = "mot_bench_input_size"
 
 
 class OnnxDetector(Detector):
@@ -110,19 +112,21 @@ class OnnxDetector(Detector):
         model: path of the .onnx file (required).
         format: auto (default: from the output shapes), centernet, yolov5 or yolov8.
         input_size: YOLO letterbox size in pixels when the model's input size is dynamic (default 640, the
-            Ultralytics export default).
+            Ultralytics export default). A ``centernet`` export runs at the working resolution ``mot-bench export``
+            recorded in it (frames scaled to fit, boxes mapped back, as the PyTorch detector), native without one.
         person_class: class index of "person" (default 0, as in COCO-trained YOLO models).
         min_score: drop boxes scoring below this (default 0.05, for the whole AP curve; trackers threshold again).
         nms_iou: IoU of cv2.dnn.NMSBoxes (default 0.6 for centernet, as the PyTorch detector; 0.45 for YOLO,
             Ultralytics' default; 1 = no NMS).
-        threads: ONNX Runtime intra-op threads (:class:`mot_bench.threads.ThreadPolicy`; default 1, fixed, without
-            spinning: as the centernet detector, and for the same reasons; 0 adapts to the free cores).
+        threads: frames run at once where the harness hands over several (default 0: as many as cores are free;
+            N: always N), each on an ONNX Runtime session of one intra-op thread without spinning, as the centernet
+            detector and for the same reasons: the boxes are the same bits whatever this count or the load.
     """
 
     needs_frames = True
 
     def __init__(self, model: str = "", format: str = "auto", input_size: int = 640, person_class: int = 0,
-                 min_score: float = 0.05, nms_iou: float | None = None, threads: int = 1) -> None:
+                 min_score: float = 0.05, nms_iou: float | None = None, threads: int = 0) -> None:
         if format not in FORMATS:
             raise ConfigError(f"format={format!r}: expected one of {', '.join(FORMATS)}")
         if input_size < 32 or input_size % 32:
@@ -132,8 +136,8 @@ class OnnxDetector(Detector):
         if not 0.0 <= min_score <= 1.0:
             raise ConfigError(f"min_score must be in [0, 1], got {min_score}")
         self.model_path = model
-        self.policy = ThreadPolicy(threads)
-        self.session = _session(model, self.policy)
+        self.policy = ThreadPolicy(threads)  # frames at once (detect_frames)
+        self.session = _session(model, ThreadPolicy(1))  # one intra-op thread: the same bits always
         inputs = self.session.get_inputs()
         if len(inputs) != 1:
             raise ConfigError(f"{model}: expected one image input, the model has {len(inputs)}")
@@ -145,6 +149,12 @@ class OnnxDetector(Detector):
         if format == "centernet" and detect_layout_or_none(shapes) != "centernet":
             raise OnnxModelError(f"{model}: format=centernet needs three outputs (B,1|2|2,H,W), found {shapes}")
         self.layout = found
+        self.working_size = None  # a centernet export's working resolution, from its metadata
+        if found == "centernet":
+            from mot_bench.centernet.resolution import parse_input_size
+
+            recorded = self.session.get_modelmeta().custom_metadata_map.get(INPUT_SIZE_KEY)
+            self.working_size = parse_input_size(recorded, f"{model}'s {INPUT_SIZE_KEY}") if recorded else None
         in_shape = _dims(inputs[0].shape)
         fixed = len(in_shape) == 4 and in_shape[2] is not None and in_shape[3] is not None
         self.input_hw = (in_shape[2], in_shape[3]) if fixed else (int(input_size), int(input_size))
@@ -170,25 +180,39 @@ class OnnxDetector(Detector):
         super().reset(sequence, seed)
 
     def detect(self, frame_number: int, frame: np.ndarray | None) -> np.ndarray:
-        from mot_bench.centernet.decode import nms
-        from mot_bench.centernet.predict import frames_to_tensor
-
         if frame is None:
             raise ConfigError("the onnx detector needs frames")
+        return self._detect_one(frame)
+
+    def detect_frames(self, frame_numbers: list[int], frames: list[np.ndarray | None]) -> list[np.ndarray]:
+        """Several frames on the policy's free cores at once (one session of one intra-op thread; ONNX Runtime's
+        ``run`` may be called from several threads): what ``detect`` gives for each."""
+        if any(frame is None for frame in frames):
+            raise ConfigError("the onnx detector needs frames")
+        return self.policy.map(self._detect_one, frames)  # type: ignore[arg-type]
+
+    def _detect_one(self, frame: np.ndarray) -> np.ndarray:
+        from mot_bench.centernet.decode import nms
+        from mot_bench.centernet.predict import check_frames, frames_to_tensor
+
         if self.layout == "centernet":
             import torch
 
             from mot_bench.centernet.decode import peaks
 
-            x = frames_to_tensor([frame]).numpy()
-            heat, size, offset = self.policy.onnx_session(self.model_path).run(None, {self.input_name: x})
+            from mot_bench.centernet.resolution import boxes_to_frame, to_working
+
+            check_frames([frame])  # before any resize
+            working, scale = to_working(frame, self.working_size)
+            x = frames_to_tensor([working]).numpy()
+            heat, size, offset = self.session.run(None, {self.input_name: x})
             dets = peaks(torch.from_numpy(heat), torch.from_numpy(size), torch.from_numpy(offset),
                          min_score=self.min_score)[0]
-            return nms(dets, self.nms_iou)
-        frames_to_tensor([frame])  # the same input checks (RGB uint8 (H, W, 3))
+            return boxes_to_frame(nms(dets, self.nms_iou), scale)
+        check_frames([frame])  # the same input checks (RGB uint8 (H, W, 3))
         image, scale, (dx, dy) = letterbox(frame, self.input_hw)
         x = np.ascontiguousarray(image.transpose(2, 0, 1)[None], dtype=np.float32) / 255.0
-        output = self.policy.onnx_session(self.model_path).run(None, {self.input_name: x})[0]
+        output = self.session.run(None, {self.input_name: x})[0]
         dets = decode_yolo(output, self.layout, self.person_class, self.min_score)
         dets[:, 0] = (dets[:, 0] - dx) / scale
         dets[:, 1] = (dets[:, 1] - dy) / scale

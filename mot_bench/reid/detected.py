@@ -14,12 +14,22 @@ import numpy as np
 
 from mot_bench.data.patches import PatchSet, crop_patch
 from mot_bench.data.sequence import Dataset
+from mot_bench.detector import detect_frames, frames_per_chunk
 from mot_bench.errors import ConfigError, DatasetFormatError
 from mot_bench.reid.data import MIN_INSIDE, inside_fraction
 
 UNKNOWN_PID = -1
 DEFAULT_EVERY = 10
 DEFAULT_MIN_HEIGHT = 16.0
+
+
+def _crops(image: np.ndarray, dets: np.ndarray, min_score: float, min_height: float,
+           min_inside: float) -> list[np.ndarray]:
+    """The usable boxes' crops of one frame (score, height, width, mostly inside it)."""
+    h_img, w_img = image.shape[:2]
+    keep = (dets[:, 4] >= min_score) & (dets[:, 3] >= min_height) & (dets[:, 2] >= 1.0)
+    keep &= inside_fraction(dets[:, :4], w_img, h_img) >= min_inside
+    return [crop_patch(image, box) for box in dets[keep, :4]]
 
 
 def detector_patches(dataset: Dataset, detector: Any, every: int = DEFAULT_EVERY, seed: int = 0,
@@ -41,16 +51,17 @@ def detector_patches(dataset: Dataset, detector: Any, every: int = DEFAULT_EVERY
             raise DatasetFormatError("detector patches need frames; this sequence has none", name)
         detector.reset(seq, seed)
         crops, frames = [], []
-        for k in range(1, int(seq.info.length) + 1, every):
-            image = seq.frame(k)
-            dets = np.asarray(detector.detect(k, image if getattr(detector, "needs_frames", False) else None),
-                              dtype=np.float64).reshape(-1, 5)
-            h_img, w_img = image.shape[:2]
-            keep = (dets[:, 4] >= min_score) & (dets[:, 3] >= min_height) & (dets[:, 2] >= 1.0)
-            keep &= inside_fraction(dets[:, :4], w_img, h_img) >= min_inside
-            for box in dets[keep, :4]:
-                crops.append(crop_patch(image, box))
-                frames.append(k)
+        sampled = list(range(1, int(seq.info.length) + 1, every))
+        pixels = bool(getattr(detector, "needs_frames", False))
+        chunk = frames_per_chunk(seq.info.width, seq.info.height)
+        for start in range(0, len(sampled), chunk):
+            numbers = sampled[start:start + chunk]
+            images = [seq.frame(k) for k in numbers]
+            found = detect_frames(detector, numbers, images if pixels else [None] * len(numbers))
+            for k, image, dets in zip(numbers, images, found):
+                crops_of_frame = _crops(image, dets, min_score, min_height, min_inside)
+                crops.extend(crops_of_frame)
+                frames.extend([k] * len(crops_of_frame))
         if log is not None:
             log(f"{name}: {len(crops)} detector patches from {len(range(1, int(seq.info.length) + 1, every))} frames")
         if crops:

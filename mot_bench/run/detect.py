@@ -2,7 +2,8 @@
 
 Per fold: the detector is built once (a fold-aware detector such as ``centernet`` gets the fold, as in
 ``mot-bench run``), reset per sequence with the seed ``mot-bench run --seed`` gives it
-(:func:`mot_bench.protocol.episode_seed`), asked for every frame; its boxes are scored over
+(:func:`mot_bench.protocol.episode_seed`), asked for every frame (a few frames at a time,
+:func:`mot_bench.detector.frames_per_chunk`, which a network detector runs concurrently); its boxes are scored over
 all the fold's sequences together (:func:`mot_bench.metrics.detection.detection_scores`) and the fold's scores
 are averaged (mean and sample std over folds). ``fps`` counts the ``detect()`` calls only (decoding or
 rendering the frames is not the detector's time). Detections are written as MOTChallenge ``det.txt`` files,
@@ -19,6 +20,7 @@ import numpy as np
 
 from mot_bench import plugins
 from mot_bench.data.sequence import Dataset, Detections
+from mot_bench.detector import detect_frames, frames_per_chunk
 from mot_bench.metrics.detection import concat_sequences, detection_scores
 from mot_bench.errors import ConfigError
 from mot_bench.parallel import Executor
@@ -58,16 +60,19 @@ def detect_sequence(dataset: Dataset, det: Any, name: str, seq_name: str, seed: 
     det.reset(seq, episode_seed(seed))  # as mot-bench run seeds it, so the files replay to run's numbers
     rows, boxes, scores = [], [], []
     seconds = 0.0
-    for k in range(1, seq.info.length + 1):
-        image = seq.frame(k) if pixels else None
+    chunk = frames_per_chunk(seq.info.width, seq.info.height)
+    for start in range(1, seq.info.length + 1, chunk):
+        numbers = list(range(start, min(start + chunk, seq.info.length + 1)))
+        images = [seq.frame(k) if pixels else None for k in numbers]
         t0 = time.perf_counter()
-        d = np.asarray(det.detect(k, image), dtype=np.float64).reshape(-1, 5)
+        found_chunk = detect_frames(det, numbers, images)
         seconds += time.perf_counter() - t0
-        rows.append(np.full(len(d), k))
-        boxes.append(d[:, :4])
-        scores.append(d[:, 4])
-        if on_frame is not None:
-            on_frame()
+        for k, d in zip(numbers, found_chunk):
+            rows.append(np.full(len(d), k))
+            boxes.append(d[:, :4])
+            scores.append(d[:, 4])
+            if on_frame is not None:
+                on_frame()
     found = Detections(np.concatenate(rows) if rows else np.zeros(0), np.concatenate(boxes) if boxes else np.zeros((0, 4)),
                        np.concatenate(scores) if scores else np.zeros(0))
     return found, seq.info.length, seconds

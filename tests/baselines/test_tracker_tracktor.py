@@ -91,7 +91,9 @@ def test_centernet_detect_is_unchanged_and_regress_reuses_the_frames_network_pas
     seq, (f1, f2) = synthetic_frames
     centernet.reset(seq, 0)
     dets = centernet.detect(1, f1)
-    with centernet.policy.torch():  # the detector's own thread count (its boxes' last bits depend on it)
+    from mot_bench.threads import ThreadPolicy
+
+    with ThreadPolicy(1).torch():  # every pass of the detector runs at one thread (its boxes' last bits depend on it)
         np.testing.assert_array_equal(dets, centernet.predictor([f1])[0])  # the cache does not change a number
     assert centernet.network_passes == 1
     boxes, scores = centernet.regress(1, f1, np.array([[50.0, 40.0, 14.0, 36.0]]))
