@@ -41,9 +41,14 @@ GAP_NOTES = {
                 "comes back, and each pool's start-up",
     "ray": "Ray's own start-up (a few seconds) and its task dispatch, against a forked pool that inherits the loaded "
            "dataset",
-    "detect_threads": "a second thread speeds the network up on an idle machine, and the default keeps one: a count "
-                      "that followed the machine's load would move boxes (the network's float results differ in the "
-                      "last bits between counts); threads=2 or threads=0 (adaptive) are there to ask for",
+    "detect_threads": "frames at once overlap their network passes only: each frame's decoding (peaks, NMS) holds "
+                      "Python's GIL, and the adaptive count measures the free cores over a 0.1 s pause, so a "
+                      "burst of other work then keeps it at one thread for the next 10 s",
+    "working_ap": "higher, not lower: the 4K frames are 640x360 ones upscaled, compressed and averaged back down "
+                  "(INTER_AREA over 6x6 pixels), which smooths away the renderer's sensor noise and the 640x360 "
+                  "codec's artefacts; this detector scores resampled frames higher (every resampled working size "
+                  "on fold 0's validation split: docs/working-resolution-validation.md)",
+    "working_fps": "the resize of a 3840x2160 frame (INTER_AREA, ~10 ms) is inside the detector's time",
     "cli": "start-up imports beyond numpy",
     "eval": "the eval path's imports beyond numpy (~0.05 s) and its scoring of the file",
     "in_process": "TrackEval's pipeline is faster here",
@@ -124,6 +129,7 @@ def targets(data: dict) -> list[str]:
     detect_threads = [(cond, _extra(data, f"test_detector_default_threads[{cond}]").get("default_over_best"))
                       for cond in ("loaded", "idle")]
     parallel = _extra(data, "bench_parallel.py::test_leaderboard_update_on_workers_and_ray")
+    working = _extra(data, "bench_working_resolution.py::test_4k_construction_at_the_working_resolution")
     cli = _extra(data, "bench_cli.py::test_cli_startup").get("version_over_import_numpy")
     whole_eval = _extra(data, "bench_cli.py::test_eval_whole_process")
     evals = [(ref, whole_eval.get(f"{ref}_over_mot_bench_eval")) for ref in ("trackeval", "motmetrics")]
@@ -173,10 +179,20 @@ def targets(data: dict) -> list[str]:
                 [("", parallel.get("speedup_2_over_1"))], ">= 1.8", lambda v: v >= 1.8, "parallel"),
         _target("the same on a local Ray of 2 CPUs (its start-up included) / a local pool of 2 workers",
                 [("", parallel.get("ray_over_pool"))], "<= 1.10", lambda v: v <= 1.10, "ray"),
-        _target("learned detector default threads (1, fixed): time / best fixed count's, beside a CPU hog",
+        _target("learned detector default (frames on the free cores): time / best fixed count's, beside a CPU hog",
                 detect_threads[:1], "<= 1.5", lambda v: v <= 1.5, "detect_threads"),
-        _target("learned detector default threads (1, fixed): time / best fixed count's, nothing started beside it",
+        _target("learned detector default (frames on the free cores): time / best fixed count's, nothing started beside it",
                 detect_threads[1:], "<= 1.2", lambda v: v <= 1.2, "detect_threads"),
+        _target("learned detector on fold 0's test videos upscaled 6x to 3840x2160 (mp4v) at the working resolution: "
+                "AP@0.5 minus the same videos' at 640x360", [("", working.get("ap_4k_minus_640"))], "within +-0.01",
+                lambda v: abs(v) <= 0.01, "working_ap",
+                reference=[("640x360 rendered", working.get("native_640_AP")), ("640x360 mp4v", working.get("mp4v_640_AP")),
+                           ("4K", working.get("4k_auto_AP")), ("4K native", working.get("4k_native_AP"))]),
+        _target("the same: the detector's own fps at 4K (the resize to 640x360 included) / at 640x360",
+                [("", working.get("fps_4k_over_640"))], ">= 0.9", lambda v: v >= 0.9, "working_fps",
+                reference=[("with decoding", working.get("fps_with_decoding_4k_over_640")),
+                           ("peak MB 4K", working.get("4k_auto_peak_rss_mb")),
+                           ("peak MB 640x360", working.get("native_640_peak_rss_mb"))]),
         _target("`mot-bench --version` / `python -c \"import numpy\"` (whole processes)", [("", cli)], "<= 1.5",
                 lambda v: v <= 1.5, "cli"),
         _target("`mot-bench eval` of one PETS09-S2L1 file: reference pipeline's time / mot-bench's (whole processes)",

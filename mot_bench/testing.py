@@ -43,3 +43,31 @@ def walking_dataset(n_people: int = 3, n_frames: int = 20, width: int = 160, hei
     info = SequenceInfo(name, 30.0, width, height, n_frames, "test")
     seq = Sequence(info, ArrayFrames(images) if with_frames else None, gt)
     return Dataset(spec=f"test:{name}", kind="test", sequences={name: seq}, meta={"identities_global": True})
+
+
+def upscaled_pdestre(dataset: Dataset, names: list[str], root: str | Path, factor: int, frames: int) -> Path:
+    """The first ``frames`` frames of ``names`` (sequences of ``dataset`` with frames and GT) upscaled ``factor``
+    times, written as a P-DESTRE folder (``videos/<seq>.MP4``, mp4v, and ``annotation/<seq>.txt`` with the boxes
+    scaled alike): footage of another size than a detector learned at, read back through the P-DESTRE loader (the
+    working-resolution tests and benchmark: the embedded benchmark at P-DESTRE's 3840x2160 is ``factor`` 6)."""
+    import cv2
+
+    from mot_bench.data.pdestre import write_pdestre_annotation
+
+    root = Path(root)
+    (root / "videos").mkdir(parents=True, exist_ok=True)
+    (root / "annotation").mkdir(exist_ok=True)
+    for name in names:
+        seq = dataset[name]
+        assert seq.gt is not None
+        n = min(frames, seq.info.length)
+        gt = seq.gt.select(seq.gt.frames <= n)
+        gt.boxes[:] = gt.boxes * factor
+        write_pdestre_annotation(root / "annotation" / f"{name}.txt", gt)
+        w, h = seq.info.width * factor, seq.info.height * factor
+        writer = cv2.VideoWriter(str(root / "videos" / f"{name}.MP4"), cv2.VideoWriter_fourcc(*"mp4v"), 30, (w, h))
+        for k in range(1, n + 1):
+            frame = seq.frame(k) if factor == 1 else cv2.resize(seq.frame(k), (w, h), interpolation=cv2.INTER_LINEAR)
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        writer.release()
+    return root

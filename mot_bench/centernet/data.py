@@ -40,12 +40,17 @@ def frame_refs(dataset: Dataset, names: list[str], step: int, offset: int = 0) -
     return [FrameRef(n, f) for n in names for f in annotated_frames(dataset[n], step, offset)]
 
 
-def decode_in_order(dataset: Dataset, refs: list[FrameRef]) -> list[np.ndarray]:
-    """The frames of ``refs`` (in video, then frame order, as :func:`frame_refs` makes them), decoded up front:
-    a video decodes (a synthetic one renders) fast forwards and slowly at random positions (fold 0: about
-    3 ms a frame in order, 60 ms shuffled), and an epoch visits its frames shuffled. An epoch's frames at the
-    default ``--frame-step`` 7 take about 640 MB."""
-    return [dataset[r.sequence].frame(r.frame) for r in refs]
+def decode_in_order(dataset: Dataset, refs: list[FrameRef], input_size: tuple[int, int] | None = None,
+                    ) -> tuple[list[np.ndarray], list[float]]:
+    """The frames of ``refs`` (in video, then frame order, as :func:`frame_refs` makes them), decoded up front and
+    scaled to the working size (:mod:`mot_bench.centernet.resolution`; a 4K epoch is then no larger than a
+    640x360 one), with each frame's scale: a video decodes (a synthetic one renders) fast forwards and slowly at
+    random positions (fold 0: about 3 ms a frame in order, 60 ms shuffled), and an epoch visits its frames
+    shuffled. An epoch's frames at the default ``--frame-step`` 7 take about 640 MB."""
+    from mot_bench.centernet.resolution import to_working
+
+    scaled = [to_working(dataset[r.sequence].frame(r.frame), input_size) for r in refs]
+    return [f for f, _ in scaled], [k for _, k in scaled]
 
 
 def sample_generator(seed: int, epoch: int, index: int) -> np.random.Generator:

@@ -17,7 +17,7 @@ WIDTHS = ("small",)  # the keys of mot_bench.centernet.model.WIDTHS
 # Settings that must agree between an interrupted run and its --resume (epochs may grow).
 RESUME_KEYS = ("width", "batch_size", "lr", "lr_step", "lr_gamma", "weight_decay", "seed", "frame_step",
                "crop_height", "crop_width", "val_step", "augment", "precision", "ema", "dataset", "fold", "learning",
-               "validation")
+               "validation", "input_size")
 PRECISIONS = ("bf16", "fp32")
 
 
@@ -37,6 +37,7 @@ class DetectorSettings(Schedule):
     augment: bool = True
     precision: str = "fp32"
     ema: bool = True
+    input_size: str = "640x360"  # the working resolution (mot_bench.centernet.resolution): WxH or native
 
     def check(self) -> "DetectorSettings":
         raise_first_failure([
@@ -49,6 +50,9 @@ class DetectorSettings(Schedule):
              and self.crop_width >= PAD_MULTIPLE and self.crop_width % PAD_MULTIPLE == 0,
              f"--crop must be HxW multiples of {PAD_MULTIPLE}, got {self.crop_height}x{self.crop_width}"),
         ])
+        from mot_bench.centernet.resolution import parse_input_size  # cv2 only: the parser stays torch-free
+
+        parse_input_size(self.input_size, "--input-size")
         return self
 
 

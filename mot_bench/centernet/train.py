@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from mot_bench.data.sequence import Dataset
 from mot_bench.centernet import data as D
+from mot_bench.centernet.resolution import parse_input_size
 from mot_bench.centernet.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.centernet.checkpoint import BEST, FORMAT, FORMAT_VERSION, load_weights, save_checkpoint, save_weights
 from mot_bench.training.ema import WeightAverage
@@ -60,16 +61,18 @@ def bf16_warning(s: DetectorSettings, device: torch.device) -> str | None:
 
 
 def batch_targets(dataset: Dataset, refs: list[D.FrameRef], frames: list[np.ndarray], indices: list[int],
-                  s: DetectorSettings, epoch: int) -> tuple[torch.Tensor, BatchTargets]:
+                  s: DetectorSettings, epoch: int, scales: list[float] | None = None) -> tuple[torch.Tensor, BatchTargets]:
     """Images (B, 3, h, w), channels-last (oneDNN's fast layout for CPU convolutions), and their targets;
-    ``frames[i]`` is the decoded frame of ``refs[i]``."""
+    ``frames[i]`` is the decoded frame of ``refs[i]`` at the working size, ``scales[i]`` its scale (default 1)."""
     images, targets = [], []
     for i in indices:
         ref = refs[i]
         seq = dataset[ref.sequence]
         rng = D.sample_generator(s.seed, epoch, i)
-        crop, boxes = D.augmented_crop(frames[i], D.gt_boxes(seq, ref.frame), (s.crop_height, s.crop_width), rng,
-                                       s.augment)
+        boxes = D.gt_boxes(seq, ref.frame)
+        if scales is not None and scales[i] != 1.0:
+            boxes = boxes * scales[i]
+        crop, boxes = D.augmented_crop(frames[i], boxes, (s.crop_height, s.crop_width), rng, s.augment)
         images.append(crop)
         targets.append(encode(boxes, crop.shape[:2]))
     x = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).to(torch.float32).div_(255.0)
@@ -79,8 +82,8 @@ def batch_targets(dataset: Dataset, refs: list[D.FrameRef], frames: list[np.ndar
 class Validation:
     """The fold's validation frames (every ``val_step``-th annotated frame), rendered once and kept."""
 
-    def __init__(self, dataset: Dataset, names: list[str], step: int) -> None:
-        self.dataset = dataset
+    def __init__(self, dataset: Dataset, names: list[str], step: int, input_size: tuple[int, int] | None = None) -> None:
+        self.dataset, self.input_size = dataset, input_size
         self.frames = {n: D.annotated_frames(dataset[n], step) for n in names}
         self._images: dict[str, list[np.ndarray]] = {}
 
@@ -90,7 +93,7 @@ class Validation:
     def ap(self, model: CenterNetSmall) -> dict[str, Any]:
         if not self._images:
             self._images = {n: [self.dataset[n].frame(f) for f in fr] for n, fr in self.frames.items()}
-        predictor = Predictor(model)
+        predictor = Predictor(model, input_size=self.input_size)  # scored in the frames' own pixels
         return frames_ap(self.dataset, self.frames, predictor, images=self._images)
 
 
@@ -112,7 +115,8 @@ def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], v
         "stride": STRIDE, "versions": library_versions(),
         "schedule": "Adam; lr x lr_gamma every lr_step epochs (StepLR)",
     }
-    val = Validation(dataset, list(validation), s.val_step) if validation else None
+    working = parse_input_size(s.input_size)
+    val = Validation(dataset, list(validation), s.val_step, working) if validation else None
     warning = bf16_warning(s, resolve_device(s.device))
     if warning:
         log(warning)
@@ -154,7 +158,7 @@ def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, schedule
                log: Log, ema: WeightAverage | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
     refs = D.frame_refs(dataset, learning, s.frame_step, epoch)
-    frames = D.decode_in_order(dataset, refs)
+    frames, scales = D.decode_in_order(dataset, refs, parse_input_size(s.input_size))
     perm = torch.randperm(len(refs), generator=epoch_generator(s.seed, epoch)).tolist()
     batches = [perm[i:i + s.batch_size] for i in range(0, len(perm), s.batch_size)]
     if len(batches) > 1 and len(batches[-1]) < 2:
@@ -166,7 +170,7 @@ def _run_epoch(model: CenterNetSmall, optimizer: torch.optim.Optimizer, schedule
     bar = tqdm(batches, desc=f"epoch {epoch + 1}/{s.epochs}", unit="batch", file=sys.stderr, disable=not progress,
                leave=False)
     for n, idx in enumerate(bar, 1):
-        x, targets = batch_targets(dataset, refs, frames, idx, s, epoch)
+        x, targets = batch_targets(dataset, refs, frames, idx, s, epoch, scales)
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=s.precision == "bf16"):
             out = model(x.to(device))
         loss, parts = detection_loss(*out, targets.to(device))  # in float32 (the loss casts the outputs)

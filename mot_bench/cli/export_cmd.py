@@ -38,8 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     from mot_bench import plugins
     from mot_bench.centernet.onnx_export import export_onnx, probe_frame
-    from mot_bench.detectors.onnx import FINGERPRINT_KEY
+    from mot_bench.centernet.resolution import format_input_size
     from mot_bench.detectors.centernet import CenterNetDetector
+    from mot_bench.detectors.onnx import FINGERPRINT_KEY, INPUT_SIZE_KEY
 
     cls = plugins.resolve("detectors", args.detector).load()
     if not (isinstance(cls, type) and issubclass(cls, CenterNetDetector)):
@@ -49,8 +50,10 @@ def main(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".onnx":
         raise ConfigError(f"--out {out}: the file name must end in .onnx")
     fingerprint = det.training_fingerprint()
-    export_onnx(det.predictor.model, out,
-                {FINGERPRINT_KEY: json.dumps(fingerprint, sort_keys=True)} if fingerprint is not None else None)
+    metadata = {INPUT_SIZE_KEY: format_input_size(det.predictor.input_size)}  # the working resolution travels along
+    if fingerprint is not None:
+        metadata[FINGERPRINT_KEY] = json.dumps(fingerprint, sort_keys=True)
+    export_onnx(det.predictor.model, out, metadata)
     if not args.no_check:
         from mot_bench.centernet.onnx_export import runtime_difference
         from mot_bench.detectors.onnx import OnnxDetector

@@ -25,6 +25,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"train on every N-th annotated frame of the learning videos, offset by the epoch (default {d.frame_step})")
     g.add_argument("--crop", default=f"{d.crop_height}x{d.crop_width}", metavar="HxW",
                    help=f"training crop in pixels, multiples of 16 (default {d.crop_height}x{d.crop_width})")
+    g.add_argument("--input-size", default=d.input_size, metavar="WxH",
+                   help="working resolution: every frame scaled, aspect kept, to fit WxH before training and when "
+                        f"detecting (the checkpoint records it), or native (default {d.input_size}, the embedded "
+                        "benchmark's frame size)")
     g.add_argument("--val-step", type=int, default=d.val_step, metavar="N",
                    help=f"validate on every N-th annotated frame of the validation videos (default {d.val_step})")
     g.add_argument("--no-augment", action="store_true", help="no scale / flip / colour augmentation (centre crops)")
@@ -51,7 +55,7 @@ def settings_from_args(args: argparse.Namespace) -> Any:
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_step=args.lr_step, lr_gamma=args.lr_gamma,
         seed=args.seed, threads=args.threads, device=args.device, frame_step=args.frame_step, crop_height=h,
         crop_width=w, val_step=args.val_step, augment=not args.no_augment, precision=args.precision,
-        ema=not args.no_ema,
+        ema=not args.no_ema, input_size=args.input_size,
     ).check()
 
 
@@ -62,7 +66,7 @@ def canonical_command(args: argparse.Namespace, s: Any, out: Path) -> str:
              "--epochs", str(s.epochs), "--batch-size", str(s.batch_size), "--lr", f"{s.lr:g}",
              "--lr-step", str(s.lr_step), "--lr-gamma", f"{s.lr_gamma:g}", "--seed", str(s.seed),
              "--threads", str(s.threads), "--frame-step", str(s.frame_step), "--crop", f"{s.crop_height}x{s.crop_width}",
-             "--val-step", str(s.val_step), "--precision", s.precision]
+             "--val-step", str(s.val_step), "--precision", s.precision, "--input-size", s.input_size]
     if not s.augment:
         parts.append("--no-augment")
     if not s.ema:

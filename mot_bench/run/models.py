@@ -23,7 +23,7 @@ from mot_bench.data.sequence import Dataset
 #: tracker's appearance model (its embeddings of people it never saw the like of)
 EXPECT_ON_OTHER_DATA = {
     "detectors": "expect boxes on background clutter and a far lower AP than on its own kind of data (the committed "
-                 "synthetic-trained centernet on PETS09-S2L1: AP@0.5 24.6 %, precision 3.4 %)",
+                 "synthetic-trained centernet on PETS09-S2L1: AP@0.5 31.3 %, precision 8.6 % at score 0.35)",
     "trackers": "its appearance embeddings are of another kind of people than these; read its numbers as those of "
                 "an encoder that never saw such footage",
 }

@@ -10,13 +10,16 @@ from dataclasses import asdict
 import pytest
 
 from mot_bench.centernet.checkpoint import MODELS_DIR, committed_path, load_detector
+from mot_bench.centernet.resolution import parse_input_size, recorded_input_size
 from mot_bench.centernet.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.detectors.centernet import CenterNetDetector
 
 FOLDS = sorted(int(p.name[4:]) for p in (MODELS_DIR / "centernet").glob("fold*") if (p / "config.json").is_file())
 # what decides the weights besides the data and the thread count (RESUME_KEYS less what names the data, with the
 # number of epochs, which a resume may raise)
-SCHEDULE_KEYS = ["epochs", *(k for k in RESUME_KEYS if k not in ("dataset", "fold", "learning", "validation"))]
+# (input_size, recorded since the working resolution exists, is checked through what the committed configs imply)
+SCHEDULE_KEYS = ["epochs", *(k for k in RESUME_KEYS if k not in ("dataset", "fold", "learning", "validation",
+                                                                  "input_size"))]
 
 
 @pytest.mark.skipif(not FOLDS, reason="no committed centernet checkpoint")
@@ -34,5 +37,6 @@ def test_committed_checkpoint_is_complete_small_and_on_the_default_schedule(fold
     assert not (path / "resume.pt").exists() and not (path / "best.pt").exists()
     defaults = asdict(DetectorSettings())
     assert {k: config[k] for k in SCHEDULE_KEYS} == {k: defaults[k] for k in SCHEDULE_KEYS}
+    assert recorded_input_size(config) == parse_input_size(defaults["input_size"])  # learned at the default size
     det = CenterNetDetector(fold=fold)
     assert det.path == path
