@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from mot_bench.data.sequence import Dataset
 from mot_bench.centernet import data as D
-from mot_bench.centernet.resolution import parse_input_size
+from mot_bench.centernet.resolution import parse_input_size, to_working
 from mot_bench.centernet.settings import RESUME_KEYS, DetectorSettings
 from mot_bench.centernet.checkpoint import BEST, FORMAT, FORMAT_VERSION, load_weights, save_checkpoint, save_weights
 from mot_bench.training.ema import WeightAverage
@@ -86,15 +86,20 @@ class Validation:
         self.dataset, self.input_size = dataset, input_size
         self.frames = {n: D.annotated_frames(dataset[n], step) for n in names}
         self._images: dict[str, list[np.ndarray]] = {}
+        self._scales: dict[str, float] = {}
 
     def __len__(self) -> int:
         return sum(len(v) for v in self.frames.values())
 
     def ap(self, model: CenterNetSmall) -> dict[str, Any]:
+        """AP@0.5 in the frames' own pixels. The frames are kept at the working size (scaled once, not every epoch,
+        and a 4K validation set takes what a 640x360 one does); the predictor then runs them as they are."""
         if not self._images:
-            self._images = {n: [self.dataset[n].frame(f) for f in fr] for n, fr in self.frames.items()}
-        predictor = Predictor(model, input_size=self.input_size)  # scored in the frames' own pixels
-        return frames_ap(self.dataset, self.frames, predictor, images=self._images)
+            for name, numbers in self.frames.items():
+                scaled = [to_working(self.dataset[name].frame(f), self.input_size) for f in numbers]
+                self._images[name] = [image for image, _ in scaled]
+                self._scales[name] = scaled[0][1] if scaled else 1.0
+        return frames_ap(self.dataset, self.frames, Predictor(model), images=self._images, scales=self._scales)
 
 
 def train_detector(s: DetectorSettings, dataset: Dataset, learning: list[str], validation: list[str] | None,

@@ -105,9 +105,12 @@ def detection_scores(gt: GroundTruth, det: Detections, iou: float = 0.5) -> dict
 
 
 def frames_ap(dataset: Dataset, frames: Mapping[str, list[int]], predictor: Any,
-              images: Mapping[str, list[np.ndarray]] | None = None, batch: int = 4) -> dict[str, Any]:
+              images: Mapping[str, list[np.ndarray]] | None = None, batch: int = 4,
+              scales: Mapping[str, float] | None = None) -> dict[str, Any]:
     """AP@0.5 (and Precision / Recall) of ``predictor`` on the given frames of each sequence; GT of other frames
-    is left out. ``images`` (same layout as ``frames``) saves re-rendering."""
+    is left out. ``images`` (same layout as ``frames``) saves re-rendering; ``scales[name]``, where given, is the
+    factor those images were scaled by (the predictor's boxes are divided by it, back to the GT's pixels), so they
+    may be kept at a model's working size rather than at the frames' own."""
     parts = []
     for name, fr in frames.items():
         seq = dataset[name]
@@ -116,9 +119,10 @@ def frames_ap(dataset: Dataset, frames: Mapping[str, list[int]], predictor: Any,
         for start in range(0, len(fr), batch):
             chunk = fr[start:start + batch]
             imgs = images[name][start:start + batch] if images else [seq.frame(f) for f in chunk]
+            scale = scales.get(name, 1.0) if scales else 1.0
             for f, d in zip(chunk, predictor(imgs)):
                 rows.append(np.full(len(d), f))
-                boxes.append(d[:, :4])
+                boxes.append(d[:, :4] / scale if scale != 1.0 else d[:, :4])
                 scores.append(d[:, 4])
         det = Detections(np.concatenate(rows) if rows else np.zeros(0), np.concatenate(boxes) if boxes else
                          np.zeros((0, 4)), np.concatenate(scores) if scores else np.zeros(0))

@@ -133,3 +133,20 @@ def test_the_onnx_export_carries_the_working_resolution(tmp_path, capsys):
     ours, theirs = CenterNetDetector(fold=0).detect(3, frame), onnx.detect(3, frame)
     assert len(ours) and ours.shape == theirs.shape
     assert np.abs(ours - theirs).max() <= 0.02  # 0.01 px at the working size, mapped back x2
+
+
+def test_training_validation_keeps_its_frames_at_the_working_size_and_scores_in_frame_pixels(tmp_path):
+    """The trainer's validation frames of 1920x1080 footage are kept at 640x360 (a 4K validation set takes what a
+    640x360 one does) and score what the predictor scaling each frame itself scores."""
+    from mot_bench.centernet.checkpoint import committed_path, load_detector
+    from mot_bench.centernet.predict import Predictor
+    from mot_bench.centernet.train import Validation
+    from mot_bench.metrics.detection import frames_ap
+
+    dataset = _upscaled_pdestre(tmp_path / "x6", 6)
+    net, _ = load_detector(committed_path("centernet", 0))
+    val = Validation(dataset, sorted(dataset.names()), step=3, input_size=(640, 360))
+    kept = val.ap(net)
+    assert all(img.shape == (360, 640, 3) for imgs in val._images.values() for img in imgs)
+    direct = frames_ap(dataset, val.frames, Predictor(net, input_size=(640, 360)))
+    assert kept["AP"] == pytest.approx(direct["AP"], abs=1e-9) and kept["AP"] > 0.5
